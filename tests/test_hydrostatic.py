@@ -1,0 +1,54 @@
+"""A tank at rest: after settling, density at ρ0 and pressure p = ρ0 g depth (configs/hydrostatic.yaml)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from warpsph.config import load_scene
+from warpsph.io.frames import list_frames, read_frame
+from warpsph.run import run_scene
+
+CONFIG = Path(__file__).parents[1] / "configs" / "hydrostatic.yaml"
+
+
+@pytest.fixture(scope="module")
+def settled(tmp_path_factory):
+    scene = load_scene(CONFIG, ["device=cpu"])
+    out = tmp_path_factory.mktemp("hydrostatic")
+    manifest = run_scene(scene, out, progress=False)
+    return scene, manifest, read_frame(list_frames(out)[-1])
+
+
+def test_tank_is_at_least_10_cm_deep_and_completes(settled):
+    scene, manifest, frame = settled
+    assert manifest["status"] == "completed"
+    assert frame["position"][:, 1].max() > 0.1
+
+
+def test_mean_density_is_within_one_percent_of_rest_density(settled):
+    scene, _, frame = settled
+    rho0 = scene.physics.rest_density
+    assert abs(frame["density"].mean() / rho0 - 1.0) < 0.01
+    # the fluid's volume agrees: mass over (cross-section × fill height)
+    box = scene.container
+    area = (box.max[0] - box.min[0]) * (box.max[2] - box.min[2])
+    fill = frame["position"][:, 1].max() + scene.particles.spacing / 2
+    block = scene.fluid_blocks[0]
+    initial_volume = np.prod(np.subtract(block.max, block.min))
+    assert abs(initial_volume / (area * fill) - 1.0) < 0.01
+
+
+def test_pressure_at_mid_depth_matches_rho_g_depth(settled):
+    scene, _, frame = settled
+    y, p = frame["position"][:, 1], frame["pressure"]
+    surface = y.max() + scene.particles.spacing / 2
+    mid = np.abs(y - surface / 2) < 0.75 * scene.particles.spacing
+    depth = surface - y[mid].mean()
+    expected = scene.physics.rest_density * abs(scene.physics.gravity[1]) * depth
+    assert abs(p[mid].mean() / expected - 1.0) < 0.05
+
+
+def test_fluid_is_at_rest_after_settling(settled):
+    _, _, frame = settled
+    assert np.linalg.norm(frame["velocity"], axis=1).max() < 0.05

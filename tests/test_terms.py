@@ -1,0 +1,53 @@
+"""A term the scene does not use is not compiled into its kernels and allocates no arrays."""
+
+from pathlib import Path
+
+import numpy as np
+import warp as wp
+
+from warpsph.config import scene_from_dict
+from warpsph.solvers.wcsph import WCSPHSolver
+
+
+def scene(**physics):
+    return scene_from_dict(
+        {
+            "name": "terms",
+            "device": "cpu",
+            "particles": {"spacing": 0.01},
+            "fluid_blocks": [{"min": [0, 0, 0], "max": [0.05, 0.05, 0.05]}],
+            "physics": physics,
+            "time": {"end_time": 0.01},
+        }
+    )
+
+
+def generated_source(kernel: wp.Kernel) -> str:
+    cache = Path(wp.config.kernel_cache_dir)
+    files = list(cache.glob(f"wp_{kernel.module.name}_*/*.cpp"))
+    assert files, f"no generated code for {kernel.module.name} in {cache}"
+    return files[0].read_text()
+
+
+def stepped(solver: WCSPHSolver) -> WCSPHSolver:
+    solver.substep(1.0)
+    return solver
+
+
+def make(s) -> WCSPHSolver:
+    x = np.random.default_rng(0).uniform(0, 0.05, (200, 3))
+    return stepped(WCSPHSolver(s, x, np.zeros_like(x)))
+
+
+def test_surface_tension_off_compiles_no_surface_tension_and_allocates_no_normals():
+    plain = make(scene())
+    assert plain.normal is None and plain.boundary_x is None
+    source = generated_source(plain._accelerations)
+    assert "surface_tension_acceleration" not in source
+    assert "viscosity_acceleration" not in source
+
+    tension = make(scene(surface_tension={"coefficient": 0.1}, viscosity=0.01))
+    assert tension.normal is not None and tension.normal.shape == (200,)
+    source = generated_source(tension._accelerations)
+    assert "surface_tension_acceleration" in source and "viscosity_acceleration" in source
+    assert plain._accelerations is not tension._accelerations

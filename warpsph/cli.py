@@ -1,0 +1,97 @@
+"""Command line: ``warpsph run | validate | schema``.
+
+Bad input ends with one line on stderr and exit code 2; a diverged run with exit code 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from warpsph.config import Scene, load_scene, scene_schema
+from warpsph.errors import ConfigError, SimulationDiverged
+
+EXIT_BAD_INPUT = 2
+EXIT_DIVERGED = 3
+
+
+def _scene(args: argparse.Namespace) -> Scene:
+    overrides = list(args.set or [])
+    if getattr(args, "end_time", None) is not None:
+        overrides.append(f"time.end_time={args.end_time}")
+    if getattr(args, "device", None) is not None:
+        overrides.append(f"device={args.device}")
+    return load_scene(args.config, overrides)
+
+
+def run_dir(scene: Scene, out: str | None) -> Path:
+    """``--out DIR`` if given, else ``<output.directory>/<scene name>``."""
+    return Path(out) if out else Path(scene.output.directory) / scene.name
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from warpsph.run import run_scene
+
+    scene = _scene(args)
+    out = run_dir(scene, args.out)
+    manifest = run_scene(scene, out, progress=not args.quiet)
+    print(
+        f"{manifest['status']}: {manifest['particles']} particles, {manifest['steps']} steps, "
+        f"{manifest['simulated_time_s']:.4g} s simulated in {manifest['wall_time_s']:.1f} s on "
+        f"{manifest['device']}; density error max {manifest['density_error']['max']:.2e} → {out}"
+    )
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    scene = _scene(args)
+    print(f"{args.config}: valid scene {scene.name!r}")
+    return 0
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    print(json.dumps(scene_schema(), indent=2))
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="warpsph", description="SPH fluids as NVIDIA Warp kernels.")
+    sub = top.add_subparsers(dest="command", required=True)
+
+    def scene_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("config", help="scene YAML file")
+        p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scene key, e.g. time.cfl=0.3")
+
+    run = sub.add_parser("run", help="simulate a scene and write its frames")
+    scene_args(run)
+    run.add_argument("--end-time", type=float, help="simulated seconds (overrides time.end_time)")
+    run.add_argument("--device", help="cpu or cuda:N (overrides device)")
+    run.add_argument("--out", help="run directory (default: <output.directory>/<name>)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=cmd_run)
+
+    validate = sub.add_parser("validate", help="check a scene file")
+    scene_args(validate)
+    validate.set_defaults(func=cmd_validate)
+
+    schema = sub.add_parser("schema", help="print the JSON Schema of scene files")
+    schema.set_defaults(func=cmd_schema)
+    return top
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SimulationDiverged as exc:
+        print(f"diverged: {exc.criterion}: {exc}", file=sys.stderr)
+        return EXIT_DIVERGED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

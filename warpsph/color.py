@@ -1,0 +1,61 @@
+"""The paper's particle colouring (Wang 2023, Algorithm 1), made precise in docs/DESIGN.md.
+
+Texture space (x, y) is the particle's velocity (v_x, v_y), or its position relative to a centre,
+projected on the x–y plane. Hue H = (atan2(y, x) + π)/(2π) · 6 ∈ [0, 6], saturation
+S = min((|(x, y)|/scale)^e, 1) with e = 2 in the paper, value V = 1, then HSV → RGB with the
+standard sectors (Smith 1978; the paper's code swaps sectors 0, 2 and 4).
+"""
+
+import warp as wp
+
+from warpsph.kernels import PI
+
+
+@wp.func
+def hsv_to_rgb(hue6: float, saturation: float, value: float):
+    """Smith 1978 HSV → RGB with hue in sectors [0, 6); matches Python's ``colorsys.hsv_to_rgb``."""
+    sector = wp.floor(hue6)
+    f = hue6 - sector
+    i = int(sector) % 6
+    p = value * (1.0 - saturation)
+    q = value * (1.0 - saturation * f)
+    t = value * (1.0 - saturation * (1.0 - f))
+    if i == 0:
+        return wp.vec3(value, t, p)
+    if i == 1:
+        return wp.vec3(q, value, p)
+    if i == 2:
+        return wp.vec3(p, value, t)
+    if i == 3:
+        return wp.vec3(p, q, value)
+    if i == 4:
+        return wp.vec3(t, p, value)
+    return wp.vec3(value, p, q)
+
+
+@wp.func
+def paper_color(x: float, y: float, scale: float, exponent: float):
+    """Wang 2023 Algorithm 1: texture-space point (x, y) → RGB in [0, 1]³."""
+    hue6 = (wp.atan2(y, x) + PI) / (2.0 * PI) * 6.0
+    saturation = wp.min(wp.pow(wp.sqrt(x * x + y * y) / scale, exponent), 1.0)
+    return hsv_to_rgb(hue6, saturation, 1.0)
+
+
+@wp.kernel
+def velocity_color_kernel(
+    velocity: wp.array(dtype=wp.vec3), scale: float, exponent: float, rgb: wp.array(dtype=wp.vec3)
+):
+    """Colour from velocity space (v_x, v_y) in m/s."""
+    i = wp.tid()
+    v = velocity[i]
+    rgb[i] = paper_color(v[0], v[1], scale, exponent)
+
+
+@wp.kernel
+def position_color_kernel(
+    position: wp.array(dtype=wp.vec3), centre: wp.vec3, scale: float, exponent: float, rgb: wp.array(dtype=wp.vec3)
+):
+    """Colour from position space: (p − centre) projected on x–y, in m."""
+    i = wp.tid()
+    p = position[i] - centre
+    rgb[i] = paper_color(p[0], p[1], scale, exponent)

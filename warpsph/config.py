@@ -1,0 +1,257 @@
+"""The scene file: pydantic models of the YAML, in SI units, with unknown keys rejected.
+
+A scene is read with :func:`load_scene` (``yaml.safe_load`` then validation); ``--set a.b=c``
+overrides are applied to the raw mapping first, so they are validated like the file itself.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from warpsph.errors import ConfigError
+
+Vec3 = tuple[float, float, float]
+PositiveFloat = Annotated[float, Field(gt=0.0)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class FluidBlock(_Model):
+    """An axis-aligned box [min, max] (m) filled with fluid particles on a cubic lattice."""
+
+    min: Vec3
+    max: Vec3
+    velocity: Vec3 = (0.0, 0.0, 0.0)
+    jitter: Annotated[float, Field(ge=0.0, le=0.5)] = 0.0
+    """Random displacement of each particle, as a fraction of the spacing (0 = perfect lattice)."""
+
+    @model_validator(mode="after")
+    def _ordered(self) -> FluidBlock:
+        if any(hi < lo for lo, hi in zip(self.min, self.max)):
+            raise ValueError("max must be >= min on every axis")
+        return self
+
+
+class BoxContainer(_Model):
+    """Axis-aligned box [min, max] (m) whose walls are sampled with boundary particles."""
+
+    type: Literal["box"] = "box"
+    min: Vec3
+    max: Vec3
+    open_top: bool = False
+    """Leave out the wall at max along the up axis."""
+
+    @model_validator(mode="after")
+    def _ordered(self) -> BoxContainer:
+        if any(hi <= lo for lo, hi in zip(self.min, self.max)):
+            raise ValueError("max must be > min on every axis")
+        return self
+
+
+class TaitEOS(_Model):
+    """Tait equation p = B((ρ/ρ0)^γ − 1), B = ρ0 c²/γ (Becker & Teschner 2007, eq. 6)."""
+
+    type: Literal["tait"] = "tait"
+    speed_of_sound: PositiveFloat = 20.0
+    """c (m/s); take about 10× the largest expected flow speed (density error ~ (v/c)² ≈ 1 %)."""
+    gamma: PositiveFloat = 7.0
+
+
+class LinearEOS(_Model):
+    """Müller et al. 2003 eq. 12: p = k(ρ − ρ0), k in Pa·m³/kg (= m²/s², a squared sound speed)."""
+
+    type: Literal["linear"] = "linear"
+    stiffness: PositiveFloat = 400.0
+
+
+class SurfaceTension(_Model):
+    """Akinci et al. 2013 cohesion + curvature surface tension."""
+
+    coefficient: Annotated[float, Field(ge=0.0)]
+    """γ of Akinci et al. 2013, eqs. 1 and 4."""
+    surface_threshold: Annotated[float, Field(ge=0.0)] = 0.3
+    """Wang 2023: surface tension acts on particle i only where |n_i| > l (l = 0.3 in the paper)."""
+    surface_only: bool = True
+
+
+class Physics(_Model):
+    rest_density: PositiveFloat = 1000.0
+    """ρ0 (kg/m³)."""
+    eos: Annotated[TaitEOS | LinearEOS, Field(discriminator="type")] = TaitEOS()
+    viscosity: Annotated[float, Field(ge=0.0)] = 0.0
+    """Dynamic viscosity μ (Pa·s) of the Müller et al. 2003 viscosity force (eq. 14)."""
+    artificial_viscosity: Annotated[float, Field(ge=0.0)] = 0.0
+    """Monaghan 1992 α (dimensionless, 0.01–0.1): damps the acoustic noise of weak compressibility."""
+    surface_tension: SurfaceTension | None = None
+    gravity: Vec3 = (0.0, -9.81, 0.0)
+    gravity_ramp_time: Annotated[float, Field(ge=0.0)] = 0.0
+    """Switch gravity on smoothly over this time (s), as Adami et al. 2012 do for a tank at rest."""
+    clamp_negative_pressure: bool = True
+    """Set p = max(p, 0): free-surface particles lack neighbours and would otherwise attract."""
+
+
+class Particles(_Model):
+    spacing: PositiveFloat
+    """Particle spacing Δx (m); a particle's mass is ρ0 times its lattice volume."""
+    support_factor: Annotated[float, Field(ge=1.0, le=4.0)] = 2.0
+    """Support radius h = support_factor × spacing (Müller kernels vanish beyond h)."""
+
+    @property
+    def support_radius(self) -> float:
+        return self.support_factor * self.spacing
+
+
+class Time(_Model):
+    end_time: PositiveFloat
+    """Simulated time (s)."""
+    fps: PositiveFloat = 30.0
+    """Output frames per simulated second."""
+    cfl: Annotated[float, Field(gt=0.0, le=1.0)] = 0.4
+    """Courant number λ in Δt ≤ λ Δx / (c + |v|max)."""
+    max_dt: PositiveFloat = 1.0e-3
+    dt: PositiveFloat | None = None
+    """Fixed time step (s); when set, the adaptive limits are not applied."""
+
+
+class Color(_Model):
+    """The paper's HSV colouring (Wang 2023, Algorithm 1)."""
+
+    space: Literal["velocity", "position"] = "velocity"
+    scale: PositiveFloat = 1.0
+    """Magnitude (m/s, or m for position) that maps to full saturation."""
+    exponent: PositiveFloat = 2.0
+    """S = (|(x, y)| / scale)^exponent; 2 in the paper."""
+
+
+class Output(_Model):
+    directory: str = "outputs"
+    """Root under which the run's folder <name> is made (``--out`` replaces root and name)."""
+    fields: tuple[Literal["velocity", "density", "pressure", "color"], ...] = ("velocity", "color")
+    """Per-particle fields stored with each frame besides position."""
+
+
+class Scene(_Model):
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
+    device: Annotated[str, Field(pattern=r"^(auto|cpu|cuda(:[0-9]+)?)$")] = "auto"
+    """Warp device: ``auto`` (first GPU if any, else CPU), ``cpu`` or ``cuda:N``."""
+    particles: Particles
+    fluid_blocks: Annotated[list[FluidBlock], Field(min_length=1)]
+    container: BoxContainer | None = None
+    physics: Physics = Physics()
+    time: Time
+    color: Color | None = Color()
+    output: Output = Output()
+    seed: int = 0
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Scene:
+        if "color" in self.output.fields and self.color is None:
+            raise ValueError("output.fields lists 'color' but the scene has no 'color' section")
+        if self.container is not None:
+            h = self.particles.support_radius
+            size = [hi - lo for lo, hi in zip(self.container.min, self.container.max)]
+            if min(size) < h:
+                raise ValueError(f"container is smaller than the support radius {h:g} m on some axis")
+        return self
+
+    def digest(self) -> str:
+        """SHA-256 of the resolved scene, for manifests and batch ids."""
+        text = json.dumps(self.model_dump(mode="json"), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _format_error(error: ValidationError, source: str) -> str:
+    first = error.errors()[0]
+    where = ".".join(str(p) for p in first["loc"] if not str(p).startswith(("function-after", "tagged")))
+    more = f" (and {error.error_count() - 1} more)" if error.error_count() > 1 else ""
+    message = first["msg"]
+    if first["type"] == "extra_forbidden":
+        message = "unknown key; remove it or check its spelling (`warpsph schema` lists the keys)"
+    return f"{source}: {where or '<top>'}: {message}{more}"
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """``a.b.0.c=VALUE`` → (path, YAML-parsed value)."""
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise ConfigError(f"--set {text!r}: expected KEY=VALUE, e.g. --set particles.spacing=0.005")
+    try:
+        parsed = yaml.safe_load(value)
+    except yaml.YAMLError:
+        parsed = value
+    return key.split("."), parsed
+
+
+def apply_override(data: dict, path: list[str], value: Any) -> None:
+    """Set ``data[path[0]][path[1]]... = value``, creating mappings on the way; list items by index."""
+    node: Any = data
+    for i, part in enumerate(path):
+        last = i == len(path) - 1
+        if isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                raise ConfigError(
+                    f"--set {'.'.join(path)}: {part!r} is not an index of the list at "
+                    f"{'.'.join(path[:i]) or '<top>'} (length {len(node)})"
+                )
+            key: Any = int(part)
+        elif isinstance(node, dict):
+            key = part
+        else:
+            raise ConfigError(f"--set {'.'.join(path)}: {'.'.join(path[:i])} is not a mapping")
+        if last:
+            node[key] = value
+        else:
+            if isinstance(node, dict) and (key not in node or node[key] is None):
+                node[key] = {}
+            node = node[key]
+
+
+def read_yaml(path: Path) -> dict:
+    """Read a YAML mapping with ``safe_load``; errors name the file and line."""
+    if not path.is_file():
+        raise ConfigError(f"{path}: file not found; check the path")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"{path}:{where}: YAML syntax error: {problem}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of scene keys at the top level")
+    return data
+
+
+def scene_from_dict(data: dict, source: str = "<scene>") -> Scene:
+    try:
+        return Scene.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_format_error(exc, source)) from None
+
+
+def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
+    """Read, override and validate a scene file. Raises :class:`ConfigError` with one line."""
+    path = Path(path)
+    data = read_yaml(path)
+    for text in overrides:
+        apply_override(data, *parse_override(text))
+    return scene_from_dict(data, str(path))
+
+
+def scene_schema() -> dict:
+    """JSON Schema of the scene file, for editors (e.g. the YAML language server)."""
+    return Scene.model_json_schema()
+
+
+def frame_count(scene: Scene) -> int:
+    """Number of output frames after frame 0."""
+    return max(1, math.ceil(scene.time.end_time * scene.time.fps - 1e-9))

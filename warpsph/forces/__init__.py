@@ -1,0 +1,1 @@
+"""One module per force model, named for the method and its paper."""

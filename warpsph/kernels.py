@@ -1,0 +1,99 @@
+"""Smoothing kernels with compact support h, normalised for 3D (∫W dV = 1).
+
+Müller, Charypar & Gross 2003, "Particle-Based Fluid Simulation for Interactive Applications"
+(SCA 2003): poly6 (eq. 20) for density, the gradient of spiky (eq. 21) for pressure, the Laplacian
+of the viscosity kernel (eq. 22). Akinci, Akinci & Teschner 2013, "Versatile Surface Tension and
+Adhesion for SPH Fluids" (ACM TOG 32(6)): cohesion spline C (eq. 2).
+
+Arguments: ``r_ij = x_i − x_j`` (m), ``r = |r_ij|`` (m), ``h`` the support radius (m).
+Results are in 1/m³ (W), 1/m⁴ (∇W), 1/m⁵ (∇²W).
+"""
+
+import math
+
+import numpy as np
+import warp as wp
+
+PI = wp.constant(math.pi)
+
+
+@wp.func
+def poly6(r2: float, h: float):
+    """Müller 2003 eq. 20: W = 315/(64π h⁹) (h² − r²)³ for r ≤ h; takes r² (m²)."""
+    if r2 >= h * h:
+        return 0.0
+    d = h * h - r2
+    return 315.0 / (64.0 * PI * wp.pow(h, 9.0)) * d * d * d
+
+
+@wp.func
+def poly6_gradient(r_ij: wp.vec3, r2: float, h: float):
+    """∇ of Müller 2003 eq. 20: −945/(32π h⁹) (h² − r²)² r_ij; smooth, used for surface normals."""
+    if r2 >= h * h:
+        return wp.vec3(0.0)
+    d = h * h - r2
+    return (-945.0 / (32.0 * PI * wp.pow(h, 9.0)) * d * d) * r_ij
+
+
+@wp.func
+def spiky_gradient(r_ij: wp.vec3, r: float, h: float):
+    """∇ of Müller 2003 eq. 21 (spiky, W = 15/(π h⁶)(h − r)³): −45/(π h⁶)(h − r)² r_ij/r.
+
+    Zero for coincident particles (r → 0), where the direction is undefined, so forces stay finite.
+    """
+    if r >= h or r < 1.0e-9 * h:
+        return wp.vec3(0.0)
+    d = h - r
+    return (-45.0 / (PI * wp.pow(h, 6.0)) * d * d / r) * r_ij
+
+
+@wp.func
+def viscosity_laplacian(r: float, h: float):
+    """Laplacian of Müller 2003 eq. 22: ∇²W = 45/(π h⁶)(h − r) for r ≤ h."""
+    if r >= h:
+        return 0.0
+    return 45.0 / (PI * wp.pow(h, 6.0)) * (h - r)
+
+
+@wp.func
+def cohesion_spline(r: float, h: float):
+    """Akinci 2013 eq. 2: C(r) = 32/(π h⁹) × {(h−r)³r³ for h/2 < r ≤ h; 2(h−r)³r³ − h⁶/64 for r ≤ h/2}."""
+    if r >= h:
+        return 0.0
+    c = (h - r) * (h - r) * (h - r) * r * r * r
+    if 2.0 * r <= h:
+        c = 2.0 * c - wp.pow(h, 6.0) / 64.0
+    return 32.0 / (PI * wp.pow(h, 9.0)) * c
+
+
+def lattice_poly6_sum(spacing: float, support_radius: float) -> float:
+    """Σ_j W_poly6(x_i − x_j) (1/m³) over a full cubic lattice of the given spacing, i included.
+
+    A particle of mass ρ0 / this sum has exactly the rest density on the lattice: the initial state
+    is then at rest instead of starting ~1 % off (the lattice sum differs from 1/Δx³ for h = 2Δx).
+    """
+    n = math.ceil(support_radius / spacing)
+    g = np.arange(-n, n + 1) * spacing
+    x, y, z = np.meshgrid(g, g, g, indexing="ij")
+    d = np.clip(support_radius**2 - (x * x + y * y + z * z), 0.0, None)
+    return float(315.0 / (64.0 * math.pi * support_radius**9) * (d**3).sum())
+
+
+def lattice_gradient_moment(spacing: float, support_radius: float) -> float:
+    """Σ_j V_j (y_j − y_i) ∂W_spiky(x_i − x_j)/∂y_i over a full cubic lattice (V_j = 1/Σ W_poly6).
+
+    A consistent gradient operator, ∇f_i ≈ Σ_j V_j (f_j − f_i) ∇W_ij, has this moment 1 (Bonet &
+    Lok 1999, eq. 16: it must reproduce ∇y = e_y); for h = 2Δx it is
+    0.947, so an uncorrected SPH pressure gradient would need a pressure 5.6 % above ρ g depth to
+    hold a tank at rest. Dividing the spiky gradient by it is Bonet & Lok's correction evaluated
+    once, for the lattice the particles start on.
+    """
+    n = math.ceil(support_radius / spacing)
+    g = np.arange(-n, n + 1) * spacing
+    offsets = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    r = np.linalg.norm(offsets, axis=1)
+    near = (r > 0) & (r < support_radius)
+    # ∂_y W(x_i − x_j) with x_i = 0: −45/(π h⁶)(h − r)² (−y_j)/r
+    dwdy = -45.0 / (math.pi * support_radius**6) * (support_radius - r[near]) ** 2 * (-offsets[near, 1]) / r[near]
+    volume = 1.0 / lattice_poly6_sum(spacing, support_radius)
+    return float((volume * offsets[near, 1] * dwdy).sum())

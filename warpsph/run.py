@@ -1,0 +1,176 @@
+"""One simulation run: scene → particles → solver → frames and ``manifest.json``."""
+
+from __future__ import annotations
+
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import warp as wp
+import yaml
+from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+import warpsph
+from warpsph.color import position_color_kernel, velocity_color_kernel
+from warpsph.config import Scene, frame_count
+from warpsph.errors import ConfigError, SimulationDiverged
+from warpsph.geometry import sample_box_walls, sample_fluid_block
+from warpsph.io.frames import atomic_write_bytes, atomic_write_json, write_frame
+from warpsph.solvers.wcsph import WCSPHSolver, resolve_device
+
+
+def initial_particles(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities (n, 3) of every fluid block, in scene order."""
+    rng = np.random.default_rng(scene.seed)
+    spacing = scene.particles.spacing
+    blocks = [(sample_fluid_block(b, spacing, rng), b.velocity) for b in scene.fluid_blocks]
+    positions = np.concatenate([p for p, _ in blocks]) if blocks else np.zeros((0, 3))
+    velocities = np.concatenate([np.tile(v, (len(p), 1)) for p, v in blocks]) if blocks else np.zeros((0, 3))
+    return positions, velocities
+
+
+def build_solver(scene: Scene, device: str | None = None) -> WCSPHSolver:
+    positions, velocities = initial_particles(scene)
+    walls = None
+    if scene.container is not None:
+        walls = sample_box_walls(scene.container, scene.particles.spacing, scene.particles.support_radius)
+    return WCSPHSolver(scene, positions, velocities, walls, device)
+
+
+def frame_fields(solver: WCSPHSolver, scene: Scene) -> dict[str, np.ndarray]:
+    """Position plus the fields the scene asks for; colour is computed only if asked for."""
+    fields = {"position": solver.field("position")}
+    for name in scene.output.fields:
+        if name == "color":
+            fields["color"] = particle_colors(solver, scene)
+        else:
+            fields[name] = solver.field(name)
+    return fields
+
+
+def particle_colors(solver: WCSPHSolver, scene: Scene) -> np.ndarray:
+    """RGB in [0, 1] of every particle by the paper's Algorithm 1 (Wang 2023)."""
+    color = scene.color
+    rgb = wp.empty(solver.count, dtype=wp.vec3, device=solver.device)
+    if color.space == "velocity":
+        wp.launch(velocity_color_kernel, solver.count, inputs=(solver.v, color.scale, color.exponent, rgb))
+    else:
+        box = scene.container
+        centre = (np.add(box.min, box.max) / 2) if box else solver.field("position").mean(axis=0)
+        inputs = (solver.x, wp.vec3(*centre), color.scale, color.exponent, rgb)
+        wp.launch(position_color_kernel, solver.count, inputs=inputs)
+    return rgb.numpy()
+
+
+def density_error(solver: WCSPHSolver) -> float:
+    """Mean |ρ/ρ0 − 1| over the particles (dimensionless)."""
+    if solver.count == 0:
+        return 0.0
+    return float(np.abs(solver.field("density") / solver.params.rest_density - 1.0).mean())
+
+
+def check_finite(solver: WCSPHSolver) -> None:
+    for name in ("position", "velocity"):
+        values = solver.field(name)
+        bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+        if len(bad):
+            raise SimulationDiverged(
+                "non_finite",
+                f"{name} of particle {bad[0]} is not finite at t = {solver.time:.6g} s (step {solver.steps}); "
+                "reduce time.cfl or time.max_dt",
+            )
+
+
+def prepare_output(out_dir: Path) -> None:
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        probe = out_dir / ".write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"{out_dir}: cannot write the output directory ({exc.strerror}); pass --out DIR") from None
+
+
+def versions() -> dict[str, str]:
+    return {
+        "warpsph": warpsph.__version__,
+        "warp": wp.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: bool = True) -> dict:
+    """Simulate ``scene`` and write its frames and manifest under ``out_dir``; returns the manifest.
+
+    Raises :class:`SimulationDiverged` after writing a ``diverged`` manifest.
+    """
+    start = time.perf_counter()
+    prepare_output(out_dir)
+    atomic_write_bytes(out_dir / "scene.resolved.yaml", yaml.safe_dump(scene.model_dump(mode="json")).encode())
+    device = resolve_device(device or scene.device)
+    wp.config.log_level = 30
+    phases = {"setup": 0.0, "simulate": 0.0, "output": 0.0}
+    solver = build_solver(scene, device)
+    manifest = {
+        "scene": scene.name,
+        "scene_sha256": scene.digest(),
+        "status": "running",
+        "particles": solver.count,
+        "boundary_particles": 0 if solver.boundary_x is None else len(solver.boundary_x),
+        "device": str(solver.device.name),
+        "device_alias": solver.device.alias,
+        "versions": versions(),
+        "fps": scene.time.fps,
+        "frames": 0,
+    }
+    phases["setup"] = time.perf_counter() - start
+    frames = frame_count(scene)
+    errors: list[float] = []
+
+    def output(index: int) -> None:
+        t0 = time.perf_counter()
+        check_finite(solver)
+        errors.append(density_error(solver))
+        write_frame(out_dir, index, solver.time, frame_fields(solver, scene))
+        manifest["frames"] = index + 1
+        phases["output"] += time.perf_counter() - t0
+
+    def finish(status: str, **extra) -> dict:
+        manifest.update(
+            status=status,
+            steps=solver.steps,
+            simulated_time_s=solver.time,
+            wall_time_s=time.perf_counter() - start,
+            phase_wall_time_s=phases,
+            density_error={"max": max(errors, default=0.0), "mean": float(np.mean(errors)) if errors else 0.0},
+            **extra,
+        )
+        atomic_write_json(out_dir / "manifest.json", manifest)
+        return manifest
+
+    columns = (
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("t = {task.completed:.4f} / {task.total:.4f} s"),
+        TextColumn("|ρ/ρ0−1| = {task.fields[error]:.2e}"),
+        TimeRemainingColumn(),
+    )
+    try:
+        output(0)
+        with Progress(*columns, disable=not progress, transient=False) as bar:
+            task = bar.add_task(scene.name, total=scene.time.end_time, error=errors[-1])
+            for index in range(1, frames + 1):
+                t0 = time.perf_counter()
+                solver.advance_to(min(index / scene.time.fps, scene.time.end_time))
+                phases["simulate"] += time.perf_counter() - t0
+                output(index)
+                bar.update(task, completed=solver.time, error=errors[-1])
+    except SimulationDiverged as exc:
+        finish("diverged", criterion=exc.criterion, diagnostic=str(exc))
+        raise
+    except KeyboardInterrupt:
+        finish("failed", diagnostic="interrupted")
+        raise
+    return finish("completed")

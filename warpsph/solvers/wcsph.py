@@ -1,0 +1,477 @@
+"""Weakly compressible SPH (Becker & Teschner 2007) with Müller 2003 kernels, as Warp kernels.
+
+One substep: hash-grid build → density and pressure → (surface normals) → accelerations →
+time step → semi-implicit Euler. The kernels are generated from the scene's active terms
+(:class:`Terms`): a term the scene does not use is not compiled (``wp.static``) and its arrays are
+not allocated. The time step and the simulated clock stay on the device; the host reads the clock
+once per chunk of substeps.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from warpsph.config import Scene
+from warpsph.forces.artificial_viscosity_monaghan1992 import artificial_viscosity_acceleration
+from warpsph.forces.boundary_adami2012 import wall_pressure_term
+from warpsph.forces.pressure import linear_pressure, pressure_acceleration, tait_pressure
+from warpsph.forces.surface_tension_akinci2013 import surface_normal_term, surface_tension_acceleration
+from warpsph.forces.viscosity_mueller2003 import viscosity_acceleration
+from warpsph.kernels import PI, lattice_gradient_moment, lattice_poly6_sum, spiky_gradient, viscosity_laplacian
+from warpsph.timestep import MAX_ACCEL2, MAX_SPEED2, TimeStepLimits, choose_time_step
+
+HASH_GRID_DIM = 128
+MAX_CHUNK = 64
+
+
+@wp.struct
+class SphParams:
+    mass: float  # fluid particle mass m (kg)
+    support_radius: float  # h (m)
+    gradient_scale: float  # 1 / lattice gradient moment (Bonet & Lok 1999 on the initial lattice)
+    rest_density: float  # ρ0 (kg/m³)
+    eos_stiffness: float  # Tait B (Pa) or linear k (m²/s²)
+    eos_gamma: float  # Tait exponent γ
+    viscosity: float  # μ (Pa·s)
+    artificial_viscosity: float  # Monaghan α
+    sound_speed: float  # c (m/s)
+    surface_tension: float  # Akinci γ
+    surface_threshold: float  # l of Wang 2023 (dimensionless)
+    gravity: wp.vec3  # g (m/s²)
+    gravity_ramp_time: float  # s; 0 = gravity on from the start
+
+
+@dataclass(frozen=True)
+class Terms:
+    """The physics a scene switches on; each distinct tuple compiles its own kernels."""
+
+    tait: bool
+    clamp_negative_pressure: bool
+    viscosity: bool
+    artificial_viscosity: bool
+    surface_tension: bool
+    surface_only: bool
+    boundary: bool
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> Terms:
+        phys = scene.physics
+        st = phys.surface_tension
+        return cls(
+            tait=phys.eos.type == "tait",
+            clamp_negative_pressure=phys.clamp_negative_pressure,
+            viscosity=phys.viscosity > 0.0,
+            artificial_viscosity=phys.artificial_viscosity > 0.0,
+            surface_tension=st is not None and st.coefficient > 0.0,
+            surface_only=st is not None and st.surface_only,
+            boundary=scene.container is not None,
+        )
+
+
+@wp.kernel(enable_backward=False)
+def extrapolate_wall_pressure(
+    grid: wp.uint64,
+    x: wp.array(dtype=wp.vec3),
+    density: wp.array(dtype=float),
+    pressure: wp.array(dtype=float),
+    boundary_x: wp.array(dtype=wp.vec3),
+    params: SphParams,
+    boundary_pressure: wp.array(dtype=float),
+):
+    """p_b of Adami 2012 eq. 27 for every boundary particle (Pa); 0 where no fluid is near."""
+    b = wp.tid()
+    xb = boundary_x[b]
+    sums = wp.vec2(0.0)
+    for f in wp.hash_grid_query(grid, xb, params.support_radius):
+        sums += wall_pressure_term(xb - x[f], params.support_radius, pressure[f], density[f], params.gravity)
+    p = 0.0
+    if sums[1] > 0.0:
+        p = wp.max(sums[0] / sums[1], 0.0)
+    boundary_pressure[b] = p
+
+
+@functools.cache
+def continuity_kernel(terms: Terms) -> wp.Kernel:
+    """ρ_i ← ρ_i + Δt Σ_j m (v_i − v_j)·∇W_ij + Δt Σ_b Ψ_b v_i·∇W_ib, then p_i from the EOS.
+
+    The continuity equation (Monaghan 1992, eq. 2.15; walls at rest) with the spiky gradient that
+    the pressure force uses, so pressure work and density change are consistent: a poly6 summation
+    density paired with a spiky pressure gradient creates energy and blows up a tank at rest within
+    a fraction of a second. Δt = clock[1] is the step that just moved the particles with the
+    velocities used here, which keeps the (ρ, v) update symplectic.
+    """
+    tait, clamp, boundary = terms.tait, terms.clamp_negative_pressure, terms.boundary
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def continuity_and_pressure(
+        grid: wp.uint64,
+        x: wp.array(dtype=wp.vec3),
+        v: wp.array(dtype=wp.vec3),
+        boundary_grid: wp.uint64,
+        boundary_x: wp.array(dtype=wp.vec3),
+        boundary_psi: wp.array(dtype=float),
+        params: SphParams,
+        clock: wp.array(dtype=wp.float64),
+        density: wp.array(dtype=float),
+        pressure: wp.array(dtype=float),
+    ):
+        i = wp.hash_grid_point_id(grid, wp.tid())
+        xi = x[i]
+        vi = v[i]
+        h = params.support_radius
+        rate = 0.0
+        for j in wp.hash_grid_query(grid, xi, h):
+            d = xi - x[j]
+            rate += params.mass * wp.dot(vi - v[j], params.gradient_scale * spiky_gradient(d, wp.length(d), h))
+        if wp.static(boundary):
+            for b in wp.hash_grid_query(boundary_grid, xi, h):
+                d = xi - boundary_x[b]
+                rate += boundary_psi[b] * wp.dot(vi, params.gradient_scale * spiky_gradient(d, wp.length(d), h))
+        rho = density[i] + rate * float(clock[1])
+        if wp.static(tait):
+            p = tait_pressure(rho, params.rest_density, params.eos_stiffness, params.eos_gamma)
+        else:
+            p = linear_pressure(rho, params.rest_density, params.eos_stiffness)
+        if wp.static(clamp):
+            p = wp.max(p, 0.0)
+        density[i] = rho
+        pressure[i] = p
+
+    return continuity_and_pressure
+
+
+@wp.kernel(enable_backward=False)
+def surface_normals(
+    grid: wp.uint64,
+    x: wp.array(dtype=wp.vec3),
+    density: wp.array(dtype=float),
+    params: SphParams,
+    normal: wp.array(dtype=wp.vec3),
+):
+    """Akinci 2013 eq. 3: n_i = h Σ_j m_j/ρ_j ∇W_ij (points into the fluid, |n| ~ 1 at the surface)."""
+    i = wp.hash_grid_point_id(grid, wp.tid())
+    xi = x[i]
+    h = params.support_radius
+    n = wp.vec3(0.0)
+    for j in wp.hash_grid_query(grid, xi, h):
+        d = xi - x[j]
+        n += surface_normal_term(d, wp.dot(d, d), h, params.mass, density[j])
+    normal[i] = n
+
+
+@wp.func
+def ramped_gravity(gravity: wp.vec3, ramp_time: float, t: float):
+    """g · ½(sin(π(t/T − ½)) + 1) for t < T (Adami et al. 2012, §6.1): no pressure shock at start."""
+    if t >= ramp_time:
+        return gravity
+    return gravity * (0.5 * (wp.sin(PI * (t / ramp_time - 0.5)) + 1.0))
+
+
+@functools.cache
+def acceleration_kernel(terms: Terms) -> wp.Kernel:
+    """a_i = g + pressure + (viscosity) + (surface tension) + (boundary pressure), m/s²."""
+    viscous, artificial, tension, surface_only, boundary = (
+        terms.viscosity,
+        terms.artificial_viscosity,
+        terms.surface_tension,
+        terms.surface_only,
+        terms.boundary,
+    )
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def accelerations(
+        grid: wp.uint64,
+        x: wp.array(dtype=wp.vec3),
+        v: wp.array(dtype=wp.vec3),
+        density: wp.array(dtype=float),
+        pressure: wp.array(dtype=float),
+        normal: wp.array(dtype=wp.vec3),
+        boundary_grid: wp.uint64,
+        boundary_x: wp.array(dtype=wp.vec3),
+        boundary_psi: wp.array(dtype=float),
+        boundary_pressure: wp.array(dtype=float),
+        params: SphParams,
+        clock: wp.array(dtype=wp.float64),
+        accel: wp.array(dtype=wp.vec3),
+        stats: wp.array(dtype=float),
+    ):
+        i = wp.hash_grid_point_id(grid, wp.tid())
+        xi = x[i]
+        vi = v[i]
+        rho_i = density[i]
+        p_i = pressure[i]
+        h = params.support_radius
+        a = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
+        tension_on = False
+        n_i = wp.vec3(0.0)
+        if wp.static(tension):
+            n_i = normal[i]
+            tension_on = True
+            if wp.static(surface_only):
+                tension_on = wp.length(n_i) > params.surface_threshold
+        for j in wp.hash_grid_query(grid, xi, h):
+            if j != i:
+                d = xi - x[j]
+                r2 = wp.dot(d, d)
+                if r2 < h * h:
+                    r = wp.sqrt(r2)
+                    rho_j = density[j]
+                    v_j = v[j]
+                    grad_w = params.gradient_scale * spiky_gradient(d, r, h)
+                    a += pressure_acceleration(params.mass, p_i, rho_i, pressure[j], rho_j, grad_w)
+                    if wp.static(viscous):
+                        a += viscosity_acceleration(
+                            params.viscosity, params.mass, rho_i, rho_j, vi, v_j, viscosity_laplacian(r, h)
+                        )
+                    if wp.static(artificial):
+                        a += artificial_viscosity_acceleration(
+                            params.artificial_viscosity, params.sound_speed, 0.5 * h,
+                            params.mass, rho_i, rho_j, d, vi - v_j, grad_w,
+                        )  # fmt: skip
+                    if wp.static(tension):
+                        if tension_on:
+                            a += surface_tension_acceleration(
+                                params.surface_tension, params.rest_density, params.mass,
+                                rho_i, rho_j, d, r, n_i, normal[j], h,
+                            )  # fmt: skip
+        if wp.static(boundary):
+            for b in wp.hash_grid_query(boundary_grid, xi, h):
+                d = xi - boundary_x[b]
+                r = wp.length(d)
+                if r < h:
+                    a += pressure_acceleration(
+                        boundary_psi[b],
+                        p_i,
+                        rho_i,
+                        boundary_pressure[b],
+                        params.rest_density,
+                        params.gradient_scale * spiky_gradient(d, r, h),
+                    )
+        accel[i] = a
+        wp.atomic_max(stats, MAX_ACCEL2, wp.dot(a, a))
+
+    return accelerations
+
+
+@wp.func
+def keep_inside_box(x: wp.vec3, v: wp.vec3, lo: wp.vec3, hi: wp.vec3):
+    """Project a particle that crossed a wall face back onto it and drop its velocity into the wall.
+
+    A safety net for the rare free-surface particle at a wall, whose clamped zero pressure gets no
+    push from the boundary particles; returns (x, v) as a 6-vector (m, m/s).
+    """
+    xo = x
+    vo = v
+    for k in range(3):
+        if xo[k] < lo[k]:
+            xo[k] = lo[k]
+            vo[k] = wp.max(vo[k], 0.0)
+        if xo[k] > hi[k]:
+            xo[k] = hi[k]
+            vo[k] = wp.min(vo[k], 0.0)
+    return wp.spatial_vector(xo, vo)
+
+
+@functools.cache
+def integrate_kernel(box: bool) -> wp.Kernel:
+    """Semi-implicit Euler: v ← v + a Δt, then x ← x + v Δt, with Δt = clock[1] (s)."""
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def symplectic_euler(
+        x: wp.array(dtype=wp.vec3),
+        v: wp.array(dtype=wp.vec3),
+        accel: wp.array(dtype=wp.vec3),
+        clock: wp.array(dtype=wp.float64),
+        box_lo: wp.vec3,
+        box_hi: wp.vec3,
+        stats: wp.array(dtype=float),
+    ):
+        i = wp.tid()
+        dt = float(clock[1])
+        vi = v[i] + accel[i] * dt
+        xi = x[i] + vi * dt
+        if wp.static(box):
+            xv = keep_inside_box(xi, vi, box_lo, box_hi)
+            xi = wp.spatial_top(xv)
+            vi = wp.spatial_bottom(xv)
+        v[i] = vi
+        x[i] = xi
+        wp.atomic_max(stats, MAX_SPEED2, wp.dot(vi, vi))
+
+    return symplectic_euler
+
+
+def resolve_device(name: str) -> str:
+    """``auto`` → the first CUDA device if Warp sees one, else ``cpu``."""
+    if name == "auto":
+        return "cuda:0" if wp.is_cuda_available() else "cpu"
+    return name
+
+
+def sound_speed(scene: Scene) -> float:
+    """c (m/s) of the scene's EOS: given for Tait, √k for the linear EOS."""
+    eos = scene.physics.eos
+    return eos.speed_of_sound if eos.type == "tait" else math.sqrt(eos.stiffness)
+
+
+def make_params(scene: Scene) -> SphParams:
+    phys, spacing = scene.physics, scene.particles.spacing
+    h = scene.particles.support_radius
+    params = SphParams()
+    params.mass = phys.rest_density / lattice_poly6_sum(spacing, h)
+    params.support_radius = h
+    params.gradient_scale = 1.0 / lattice_gradient_moment(spacing, h)
+    params.rest_density = phys.rest_density
+    if phys.eos.type == "tait":
+        params.eos_stiffness = phys.rest_density * phys.eos.speed_of_sound**2 / phys.eos.gamma
+        params.eos_gamma = phys.eos.gamma
+    else:
+        params.eos_stiffness = phys.eos.stiffness
+        params.eos_gamma = 1.0
+    params.viscosity = phys.viscosity
+    params.artificial_viscosity = phys.artificial_viscosity
+    params.sound_speed = sound_speed(scene)
+    st = phys.surface_tension
+    params.surface_tension = st.coefficient if st else 0.0
+    params.surface_threshold = st.surface_threshold if st else 0.0
+    params.gravity = wp.vec3(*phys.gravity)
+    params.gravity_ramp_time = phys.gravity_ramp_time
+    return params
+
+
+class WCSPHSolver:
+    """State and step of one WCSPH simulation on one Warp device."""
+
+    def __init__(
+        self,
+        scene: Scene,
+        positions: np.ndarray,
+        velocities: np.ndarray,
+        boundary_positions: np.ndarray | None = None,
+        device: str | None = None,
+    ):
+        self.scene = scene
+        self.device = wp.get_device(resolve_device(device or scene.device))
+        self.terms = Terms.from_scene(scene)
+        self.params = make_params(scene)
+        self.count = len(positions)
+        h = scene.particles.support_radius
+        with wp.ScopedDevice(self.device):
+            self.x = wp.array(positions, dtype=wp.vec3)
+            self.v = wp.array(velocities, dtype=wp.vec3)
+            self.accel = wp.zeros(self.count, dtype=wp.vec3)
+            # Start at rest density: the continuity equation then keeps free-surface particles
+            # from being under-dense (a summation density would make them so).
+            self.density = wp.full(self.count, self.params.rest_density, dtype=float)
+            self.pressure = wp.zeros(self.count, dtype=float)
+            self.normal = wp.zeros(self.count, dtype=wp.vec3) if self.terms.surface_tension else None
+            speed2 = float((velocities**2).sum(axis=1).max()) if self.count else 0.0
+            self.stats = wp.array([speed2, 0.0], dtype=float)
+            self.clock = wp.zeros(2, dtype=wp.float64)
+            self.grid = wp.HashGrid(HASH_GRID_DIM, HASH_GRID_DIM, HASH_GRID_DIM)
+            self.boundary_x = self.boundary_psi = self.boundary_pressure = None
+            self.boundary_grid_id = 0
+            if self.terms.boundary:
+                self.boundary_x = wp.array(boundary_positions, dtype=wp.vec3)
+                # Ψ_b = ρ0/δ_b over the continued lattice = the fluid particle mass (Akinci 2012 eq. 5).
+                self.boundary_psi = wp.full(len(boundary_positions), self.params.mass, dtype=float)
+                self.boundary_pressure = wp.zeros(len(boundary_positions), dtype=float)
+                self.boundary_grid = wp.HashGrid(HASH_GRID_DIM, HASH_GRID_DIM, HASH_GRID_DIM)
+                self.boundary_grid.build(self.boundary_x, h)
+                self.boundary_grid_id = self.boundary_grid.id
+        self.limits = TimeStepLimits.from_scene(scene, sound_speed(scene))
+        self._continuity = continuity_kernel(self.terms)
+        self._accelerations = acceleration_kernel(self.terms)
+        self._integrate = integrate_kernel(self.terms.boundary)
+        box = scene.container
+        self._box_lo = wp.vec3(*box.min) if box else wp.vec3(0.0)
+        self._box_hi = wp.vec3(*box.max) if box else wp.vec3(0.0)
+        if box is not None and box.open_top:
+            self._box_hi[1] = 1.0e30
+        self._boundary = (self.boundary_grid_id, self.boundary_x, self.boundary_psi, self.params)
+        self.steps = 0
+        self._last_dt = self.limits.max_dt
+
+    @property
+    def time(self) -> float:
+        """Simulated time (s); reading it synchronises with the device."""
+        return float(self.clock.numpy()[0])
+
+    def substep(self, frame_end: float) -> None:
+        """One WCSPH step, its Δt limited so that the clock does not pass ``frame_end`` (s)."""
+        n, h = self.count, self.params.support_radius
+        with wp.ScopedDevice(self.device):
+            self.grid.build(self.x, h)
+            wp.launch(
+                self._continuity,
+                n,
+                inputs=(self.grid.id, self.x, self.v, *self._boundary, self.clock),
+                outputs=(self.density, self.pressure),
+            )
+            if self.terms.boundary:
+                wp.launch(
+                    extrapolate_wall_pressure,
+                    len(self.boundary_x),
+                    inputs=(self.grid.id, self.x, self.density, self.pressure, self.boundary_x, self.params),
+                    outputs=(self.boundary_pressure,),
+                )
+            if self.terms.surface_tension:
+                wp.launch(surface_normals, n, inputs=(self.grid.id, self.x, self.density, self.params, self.normal))
+            wp.launch(
+                self._accelerations,
+                n,
+                inputs=(
+                    self.grid.id,
+                    self.x,
+                    self.v,
+                    self.density,
+                    self.pressure,
+                    self.normal,
+                    self.boundary_grid_id,
+                    self.boundary_x,
+                    self.boundary_psi,
+                    self.boundary_pressure,
+                    self.params,
+                    self.clock,
+                ),  # fmt: skip
+                outputs=(self.accel, self.stats),
+            )
+            wp.launch(choose_time_step, 1, inputs=(self.stats, self.clock, frame_end, self.limits))
+            wp.launch(
+                self._integrate,
+                n,
+                inputs=(self.x, self.v, self.accel, self.clock, self._box_lo, self._box_hi),
+                outputs=(self.stats,),
+            )
+        self.steps += 1
+
+    def advance_to(self, frame_end: float) -> None:
+        """Substep until the simulated clock reaches ``frame_end`` (s), syncing once per chunk."""
+        if self.count == 0:
+            self.clock.fill_(frame_end)
+            return
+        while True:
+            t, dt = self.clock.numpy()
+            if dt > 0.0:
+                self._last_dt = float(dt)
+            remaining = frame_end - t
+            if remaining <= 1e-12 * max(1.0, frame_end):
+                return
+            for _ in range(min(MAX_CHUNK, max(1, math.floor(remaining / self._last_dt)))):
+                self.substep(frame_end)
+
+    def field(self, name: str) -> np.ndarray:
+        """A per-particle field as a host array: position, velocity, density, pressure, acceleration."""
+        arrays = {
+            "position": self.x,
+            "velocity": self.v,
+            "density": self.density,
+            "pressure": self.pressure,
+            "acceleration": self.accel,
+        }
+        return arrays[name].numpy()

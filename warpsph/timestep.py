@@ -1,0 +1,72 @@
+"""Adaptive time step of explicit WCSPH, chosen on the device each substep.
+
+Δt = min(λ Δx/(c + |v|max)  (CFL, Monaghan 1992 §10 with the particle spacing as length),
+         0.25 √(h_s/|a|max)  (force limit, Monaghan 1992),
+         0.125 ρ0 h_s²/μ     (viscous diffusion limit, Morris et al. 1997 eq. 14 with ν = μ/ρ0),
+         max_dt, time left to the next output frame),
+with h_s = h/2 the smoothing length. A fixed ``time.dt`` replaces the first four.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from warpsph.config import Scene
+
+MAX_SPEED2 = wp.constant(0)  # stats[0]: max |v|² (m²/s²) written by the integrator
+MAX_ACCEL2 = wp.constant(1)  # stats[1]: max |a|² (m²/s⁴) written by the acceleration pass
+
+
+@wp.struct
+class TimeStepLimits:
+    cfl: float
+    spacing: float  # Δx (m)
+    smoothing_length: float  # h_s = h/2 (m)
+    sound_speed: float  # c (m/s)
+    kinematic_viscosity: float  # ν = μ/ρ0 (m²/s)
+    max_dt: float  # s
+    fixed_dt: float  # s; 0 = adaptive
+
+    @staticmethod
+    def from_scene(scene: Scene, sound_speed: float) -> TimeStepLimits:
+        limits = TimeStepLimits()
+        limits.cfl = scene.time.cfl
+        limits.spacing = scene.particles.spacing
+        limits.smoothing_length = 0.5 * scene.particles.support_radius
+        limits.sound_speed = sound_speed
+        limits.kinematic_viscosity = scene.physics.viscosity / scene.physics.rest_density
+        limits.max_dt = scene.time.max_dt
+        limits.fixed_dt = scene.time.dt or 0.0
+        return limits
+
+
+@wp.func
+def stable_time_step(max_speed: float, max_accel: float, limits: TimeStepLimits):
+    """The smallest of the CFL, force and viscous limits and max_dt (s)."""
+    dt = limits.cfl * limits.spacing / (limits.sound_speed + max_speed)
+    if max_accel > 0.0:
+        dt = wp.min(dt, 0.25 * wp.sqrt(limits.smoothing_length / max_accel))
+    if limits.kinematic_viscosity > 0.0:
+        dt = wp.min(dt, 0.125 * limits.smoothing_length * limits.smoothing_length / limits.kinematic_viscosity)
+    return wp.min(dt, limits.max_dt)
+
+
+@wp.kernel(enable_backward=False)
+def choose_time_step(
+    stats: wp.array(dtype=float), clock: wp.array(dtype=wp.float64), frame_end: wp.float64, limits: TimeStepLimits
+):
+    """clock = (t, Δt): sets Δt for this substep, advances t, and clears the max reductions."""
+    dt = limits.fixed_dt
+    if dt <= 0.0:
+        dt = stable_time_step(wp.sqrt(stats[MAX_SPEED2]), wp.sqrt(stats[MAX_ACCEL2]), limits)
+    t = clock[0]
+    if wp.float64(dt) >= frame_end - t:
+        # the last substep of the frame lands exactly on the frame time
+        dt = wp.max(float(frame_end - t), 0.0)
+        t = wp.max(frame_end, t)
+    else:
+        t = t + wp.float64(dt)
+    clock[0] = t
+    clock[1] = wp.float64(dt)
+    stats[MAX_SPEED2] = 0.0
+    stats[MAX_ACCEL2] = 0.0
