@@ -89,7 +89,7 @@ def extrapolate_wall_pressure(
     sums = wp.vec2(0.0)
     for f in wp.hash_grid_query(grid, xb, params.support_radius):
         sums += wall_pressure_term(xb - x[f], params.support_radius, pressure[f], density[f], params.gravity)
-    p = 0.0
+    p = float(0.0)
     if sums[1] > 0.0:
         p = wp.max(sums[0] / sums[1], 0.0)
     boundary_pressure[b] = p
@@ -124,7 +124,7 @@ def continuity_kernel(terms: Terms) -> wp.Kernel:
         xi = x[i]
         vi = v[i]
         h = params.support_radius
-        rate = 0.0
+        rate = float(0.0)
         for j in wp.hash_grid_query(grid, xi, h):
             d = xi - x[j]
             rate += params.mass * wp.dot(vi - v[j], params.gradient_scale * spiky_gradient(d, wp.length(d), h))
@@ -207,7 +207,7 @@ def acceleration_kernel(terms: Terms) -> wp.Kernel:
         p_i = pressure[i]
         h = params.support_radius
         a = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
-        tension_on = False
+        tension_on = bool(False)
         n_i = wp.vec3(0.0)
         if wp.static(tension):
             n_i = normal[i]
