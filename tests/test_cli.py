@@ -81,5 +81,6 @@ def test_run_writes_frames_and_manifest(tmp_path):
     for key in ("steps", "simulated_time_s", "wall_time_s", "versions", "phase_wall_time_s", "density_error"):
         assert key in manifest
     assert abs(manifest["simulated_time_s"] - 0.1) < 1e-9
-    assert sorted(p.name for p in (tmp_path / "run" / "frames").iterdir()) == [f"frame_0000{i}.npz" for i in range(3)]
+    assert sorted(p.name for p in (tmp_path / "run" / "vtu").iterdir()) == [f"frame_0000{i}.vtu" for i in range(3)]
+    assert (tmp_path / "run" / "fluid.usdc").exists() and (tmp_path / "run" / "fluid.pvd").exists()
     assert (tmp_path / "run" / "scene.resolved.yaml").exists()

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from warpsph.config import load_scene
-from warpsph.io.frames import list_frames, read_frame
+from warpsph.io.export import read_run_frames
 from warpsph.run import run_scene
 
 CONFIG = Path(__file__).parents[1] / "configs" / "dam_break.yaml"
@@ -20,7 +20,7 @@ def run(tmp_path_factory):
     scene = load_scene(CONFIG, overrides)
     out = tmp_path_factory.mktemp("dam_break")
     manifest = run_scene(scene, out, progress=False)
-    return scene, manifest, [read_frame(p) for p in list_frames(out)]
+    return scene, manifest, read_run_frames(out)
 
 
 def test_completes_without_nan(run):

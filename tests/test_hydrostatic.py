@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from warpsph.config import load_scene
-from warpsph.io.frames import list_frames, read_frame
+from warpsph.io.export import read_run_frames
 from warpsph.run import run_scene
 
 CONFIG = Path(__file__).parents[1] / "configs" / "hydrostatic.yaml"
@@ -17,7 +17,7 @@ def settled(tmp_path_factory):
     scene = load_scene(CONFIG, ["device=cpu"])
     out = tmp_path_factory.mktemp("hydrostatic")
     manifest = run_scene(scene, out, progress=False)
-    return scene, manifest, read_frame(list_frames(out)[-1])
+    return scene, manifest, read_run_frames(out)[-1]
 
 
 def test_tank_is_at_least_10_cm_deep_and_completes(settled):

@@ -1,4 +1,4 @@
-"""Command line: ``warpsph run | validate | schema``.
+"""Command line: ``warpsph run | validate | export | schema``.
 
 Bad input ends with one line on stderr and exit code 2; a diverged run with exit code 3.
 """
@@ -51,6 +51,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    from warpsph.io.export import export_run
+
+    count = export_run(Path(args.run_dir), args.to)
+    print(f"exported {count} frames of {args.run_dir} as {args.to}")
+    return 0
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(scene_schema(), indent=2))
     return 0
@@ -75,6 +83,11 @@ def parser() -> argparse.ArgumentParser:
     validate = sub.add_parser("validate", help="check a scene file")
     scene_args(validate)
     validate.set_defaults(func=cmd_validate)
+
+    export = sub.add_parser("export", help="write a finished run's stored frames as USD or VTU")
+    export.add_argument("run_dir", help="folder a run wrote")
+    export.add_argument("--to", choices=("usd", "vtu"), required=True)
+    export.set_defaults(func=cmd_export)
 
     schema = sub.add_parser("schema", help="print the JSON Schema of scene files")
     schema.set_defaults(func=cmd_schema)

@@ -132,11 +132,21 @@ class Color(_Model):
     """S = (|(x, y)| / scale)^exponent; 2 in the paper."""
 
 
+class UsdOptions(_Model):
+    geometry: Literal["point_instancer", "points"] = "point_instancer"
+    """Particles as a ``UsdGeom.PointInstancer`` of spheres, or as ``UsdGeom.Points``."""
+    ascii: bool = False
+    """Write ``fluid.usda`` instead of ``fluid.usdc``."""
+
+
 class Output(_Model):
     directory: str = "outputs"
     """Root under which the run's folder <name> is made (``--out`` replaces root and name)."""
-    fields: tuple[Literal["velocity", "density", "pressure", "color"], ...] = ("velocity", "color")
-    """Per-particle fields stored with each frame besides position."""
+    formats: tuple[Literal["usd", "vtu", "npz"], ...] = ("usd", "vtu")
+    """USD stage (fluid.usdc), VTU series (vtu/ + fluid.pvd), or plain numpy frames (frames/)."""
+    fields: tuple[Literal["velocity", "density", "pressure", "speed", "color"], ...] = ("velocity", "color")
+    """Per-particle fields stored with each frame besides position and id; only these are computed."""
+    usd: UsdOptions = UsdOptions()
 
 
 class Scene(_Model):

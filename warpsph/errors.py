@@ -11,3 +11,7 @@ class SimulationDiverged(Exception):
     def __init__(self, criterion: str, message: str):
         super().__init__(message)
         self.criterion = criterion
+
+
+class OutputError(ConfigError):
+    """The output directory cannot be written (read-only, full): exit code 2."""

@@ -55,3 +55,24 @@ def sample_box_walls(box: BoxContainer, spacing: float, support_radius: float, u
 def inside_box(points: np.ndarray, box: BoxContainer) -> np.ndarray:
     """Boolean mask of points within the box (faces included)."""
     return np.all((points >= np.asarray(box.min)) & (points <= np.asarray(box.max)), axis=1)
+
+
+def box_mesh(lo, hi, open_top: bool, up_axis: int = 1) -> tuple[np.ndarray, list[int], list[int]]:
+    """Corners, face vertex counts and indices of an axis-aligned box, faces wound outwards."""
+    x0, y0, z0 = lo
+    x1, y1, z1 = hi
+    points = np.array(
+        [[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0], [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]]
+    )
+    faces = {
+        "-z": [0, 3, 2, 1],
+        "+z": [4, 5, 6, 7],
+        "-y": [0, 1, 5, 4],
+        "+y": [3, 7, 6, 2],
+        "-x": [0, 4, 7, 3],
+        "+x": [1, 2, 6, 5],
+    }
+    if open_top:
+        del faces["+" + "xyz"[up_axis]]
+    indices = [i for face in faces.values() for i in face]
+    return points, [4] * len(faces), indices

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import platform
 import time
 from pathlib import Path
@@ -14,9 +15,11 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 import warpsph
 from warpsph.color import position_color_kernel, velocity_color_kernel
 from warpsph.config import Scene, frame_count
-from warpsph.errors import ConfigError, SimulationDiverged
+from warpsph.errors import ConfigError, OutputError, SimulationDiverged
 from warpsph.geometry import sample_box_walls, sample_fluid_block
-from warpsph.io.frames import atomic_write_bytes, atomic_write_json, write_frame
+from warpsph.io.atomic import atomic_write_bytes, atomic_write_json
+from warpsph.io.frames import NpzSink
+from warpsph.io.writer import FrameWriter, Sink
 from warpsph.solvers.wcsph import WCSPHSolver, resolve_device
 
 
@@ -39,14 +42,34 @@ def build_solver(scene: Scene, device: str | None = None) -> WCSPHSolver:
 
 
 def frame_fields(solver: WCSPHSolver, scene: Scene) -> dict[str, np.ndarray]:
-    """Position plus the fields the scene asks for; colour is computed only if asked for."""
-    fields = {"position": solver.field("position")}
+    """Copies of position, id and the fields the scene asks for; nothing else is computed."""
+    fields = {"position": solver.field("position").copy(), "id": np.arange(solver.count, dtype=np.int64)}
     for name in scene.output.fields:
         if name == "color":
             fields["color"] = particle_colors(solver, scene)
+        elif name == "speed":
+            fields["speed"] = np.linalg.norm(solver.field("velocity"), axis=1)
         else:
-            fields[name] = solver.field(name)
+            fields[name] = solver.field(name).copy()
     return fields
+
+
+def make_sinks(scene: Scene, out_dir: Path) -> list[Sink]:
+    """The writers of ``output.formats``; export libraries are imported only when used."""
+    sinks: list[Sink] = []
+    for fmt in scene.output.formats:
+        if fmt == "usd":
+            from warpsph.io.usd import UsdSink
+
+            usd = scene.output.usd
+            sinks.append(UsdSink(out_dir, scene, points=usd.geometry == "points", ascii=usd.ascii))
+        elif fmt == "vtu":
+            from warpsph.io.vtk import VtuSink
+
+            sinks.append(VtuSink(out_dir, scene))
+        else:
+            sinks.append(NpzSink(out_dir))
+    return sinks
 
 
 def particle_colors(solver: WCSPHSolver, scene: Scene) -> np.ndarray:
@@ -111,8 +134,9 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
     atomic_write_bytes(out_dir / "scene.resolved.yaml", yaml.safe_dump(scene.model_dump(mode="json")).encode())
     device = resolve_device(device or scene.device)
     wp.config.log_level = 30
-    phases = {"setup": 0.0, "simulate": 0.0, "output": 0.0}
+    phases = {"setup": 0.0, "simulate": 0.0, "output": 0.0, "writer_thread": 0.0}
     solver = build_solver(scene, device)
+    writer = FrameWriter(make_sinks(scene, out_dir))
     manifest = {
         "scene": scene.name,
         "scene_sha256": scene.digest(),
@@ -133,11 +157,12 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
         t0 = time.perf_counter()
         check_finite(solver)
         errors.append(density_error(solver))
-        write_frame(out_dir, index, solver.time, frame_fields(solver, scene))
+        writer.submit(index, solver.time, frame_fields(solver, scene))
         manifest["frames"] = index + 1
         phases["output"] += time.perf_counter() - t0
 
     def finish(status: str, **extra) -> dict:
+        phases["writer_thread"] = writer.seconds
         manifest.update(
             status=status,
             steps=solver.steps,
@@ -167,10 +192,14 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
                 phases["simulate"] += time.perf_counter() - t0
                 output(index)
                 bar.update(task, completed=solver.time, error=errors[-1])
+        writer.close()
     except SimulationDiverged as exc:
+        writer.close()  # every frame before the divergence is finite and gets written
         finish("diverged", criterion=exc.criterion, diagnostic=str(exc))
         raise
-    except KeyboardInterrupt:
-        finish("failed", diagnostic="interrupted")
+    except (KeyboardInterrupt, OutputError) as exc:
+        with contextlib.suppress(OutputError, OSError):  # the first error is the one to report
+            writer.close()
+            finish("failed", diagnostic=str(exc) or "interrupted")
         raise
     return finish("completed")

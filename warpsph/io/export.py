@@ -1,0 +1,65 @@
+"""Read a run's stored frames from whichever format it wrote, and write them in another."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from warpsph.config import Scene, scene_from_dict
+from warpsph.errors import ConfigError
+
+
+def run_scene_file(run_dir: Path) -> Scene:
+    path = run_dir / "scene.resolved.yaml"
+    if not path.is_file():
+        raise ConfigError(f"{run_dir}: not a run directory (no scene.resolved.yaml); pass the folder a run wrote")
+    return scene_from_dict(yaml.safe_load(path.read_text()), str(path))
+
+
+def stored_formats(run_dir: Path) -> list[str]:
+    """Formats present in a run directory, cheapest to read first."""
+    found = []
+    if any((run_dir / "frames").glob("frame_*.npz")):
+        found.append("npz")
+    if (run_dir / "fluid.pvd").is_file():
+        found.append("vtu")
+    if (run_dir / "fluid.usdc").is_file() or (run_dir / "fluid.usda").is_file():
+        found.append("usd")
+    return found
+
+
+def read_run_frames(run_dir: Path, exclude: str | None = None) -> list[dict[str, np.ndarray]]:
+    """Every stored frame as {time, position, id, and the stored fields} arrays."""
+    formats = [f for f in stored_formats(run_dir) if f != exclude]
+    if not formats:
+        raise ConfigError(f"{run_dir}: no stored frames to read (npz, vtu or usd)")
+    if formats[0] == "npz":
+        from warpsph.io.frames import read_npz_frames
+
+        return read_npz_frames(run_dir)
+    if formats[0] == "vtu":
+        from warpsph.io.vtk import read_vtu_frames
+
+        return read_vtu_frames(run_dir)
+    from warpsph.io.usd import read_usd_frames
+
+    usd = run_dir / "fluid.usdc"
+    return read_usd_frames(usd if usd.is_file() else run_dir / "fluid.usda")
+
+
+def export_run(run_dir: Path, to: str) -> int:
+    """Write a finished run's frames as ``to`` (usd or vtu) beside them; returns the frame count."""
+    from warpsph.run import make_sinks
+
+    scene = run_scene_file(run_dir)
+    scene = scene.model_copy(update={"output": scene.output.model_copy(update={"formats": (to,)})})
+    frames = read_run_frames(run_dir, exclude=to)
+    sinks = make_sinks(scene, run_dir)
+    for index, frame in enumerate(frames):
+        for sink in sinks:
+            sink.write(index, float(frame["time"]), frame)
+    for sink in sinks:
+        sink.close()
+    return len(frames)

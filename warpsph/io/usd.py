@@ -1,0 +1,197 @@
+"""USD output: one stage per run, particles as a ``UsdGeom.PointInstancer`` (or ``UsdGeom.Points``).
+
+Each output frame is its own small layer ``usd/frame_NNNNN.usdc`` holding that frame's time samples
+(positions, velocities, ids, per-instance ``primvars:displayColor`` and any requested scalar
+primvars); the run's stage ``fluid.usdc`` joins them with USD value clips. After every frame the
+frame layer is written and then the stage is rewritten (both atomically), so the stage is never
+rewritten with the particle data of all frames, and a run killed at any moment leaves a stage that
+opens with every finished frame. Time code = frame index, ``timeCodesPerSecond`` = the scene's fps.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pxr import Gf, Sdf, Usd, UsdGeom, Vt
+
+from warpsph.config import Scene
+from warpsph.geometry import box_mesh
+from warpsph.io.atomic import atomic_path
+
+PARTICLES = "/World/Fluid"
+CONTAINER = "/World/Container"
+SCALAR_PRIMVARS = ("density", "pressure", "speed")
+TIME_ATTR = "warpsph:time"  # simulated time of the frame (s), time-sampled
+
+
+def _save_atomically(stage, path: Path) -> None:
+    """Export a stage's root layer to ``path`` (format from its suffix) through a rename."""
+    with atomic_path(path) as tmp:
+        if not stage.GetRootLayer().Export(str(tmp)):
+            raise OSError(f"USD could not write {path}")
+
+
+class UsdSink:
+    """Writes frames into ``fluid.usdc`` (``.usda`` on request) under a run directory."""
+
+    def __init__(self, run_dir: Path, scene: Scene, points: bool = False, ascii: bool = False):
+        self.run_dir = run_dir
+        self.scene = scene
+        self.points = points
+        self.path = run_dir / ("fluid.usda" if ascii else "fluid.usdc")
+        self.clip_dir = run_dir / "usd"
+        self.clip_dir.mkdir(parents=True, exist_ok=True)
+        self.scalars = [f for f in SCALAR_PRIMVARS if f in scene.output.fields]
+        self.frames: list[int] = []
+        self.schema = UsdGeom.Points if points else UsdGeom.PointInstancer
+
+    # -- attributes a frame carries, with their USD types ------------------------------------
+    def _attribute_types(self):
+        position = "points" if self.points else "positions"
+        types = {
+            position: Sdf.ValueTypeNames.Point3fArray,
+            "ids": Sdf.ValueTypeNames.Int64Array,
+            TIME_ATTR: Sdf.ValueTypeNames.Double,
+        }
+        if not self.points:
+            types["protoIndices"] = Sdf.ValueTypeNames.IntArray
+        if "velocity" in self.scene.output.fields:
+            types["velocities"] = Sdf.ValueTypeNames.Vector3fArray
+        if "color" in self.scene.output.fields:
+            types["primvars:displayColor"] = Sdf.ValueTypeNames.Color3fArray
+        for name in self.scalars:
+            types[f"primvars:{name}"] = Sdf.ValueTypeNames.FloatArray
+        return types
+
+    def _values(self, fields: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        n = len(fields["position"])
+        values = {
+            "points" if self.points else "positions": fields["position"].astype(np.float32),
+            "ids": fields["id"].astype(np.int64) if "id" in fields else np.arange(n, dtype=np.int64),
+        }
+        if not self.points:
+            values["protoIndices"] = np.zeros(n, dtype=np.int32)
+        if "velocity" in self.scene.output.fields:
+            values["velocities"] = fields["velocity"].astype(np.float32)
+        if "color" in self.scene.output.fields:
+            values["primvars:displayColor"] = fields["color"].astype(np.float32)
+        for name in self.scalars:
+            values[f"primvars:{name}"] = fields[name].astype(np.float32)
+        return values
+
+    def write(self, index: int, time: float, fields: dict[str, np.ndarray]) -> None:
+        """Write frame ``index`` (time code) as a clip layer, then the stage that lists it."""
+        clip = Usd.Stage.CreateInMemory()
+        prim = clip.OverridePrim(PARTICLES)
+        types = self._attribute_types()
+        for name, value in self._values(fields).items():
+            prim.CreateAttribute(name, types[name]).Set(_vt(value), index)
+        prim.CreateAttribute(TIME_ATTR, types[TIME_ATTR]).Set(float(time), index)
+        _save_atomically(clip, self.clip_dir / f"frame_{index:05d}.usdc")
+        self.frames.append(index)
+        self._write_stage()
+
+    def close(self) -> None:
+        """Nothing is held open: the stage on disk is complete after every frame."""
+
+    def _write_manifest(self) -> Path:
+        path = self.clip_dir / "manifest.usda"
+        if not path.exists():
+            manifest = Usd.Stage.CreateInMemory()
+            prim = manifest.OverridePrim(PARTICLES)
+            for name, kind in self._attribute_types().items():
+                prim.CreateAttribute(name, kind)
+            _save_atomically(manifest, path)
+        return path
+
+    def _write_stage(self) -> None:
+        scene = self.scene
+        stage = Usd.Stage.CreateInMemory()
+        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+        UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+        stage.SetTimeCodesPerSecond(scene.time.fps)
+        stage.SetFramesPerSecond(scene.time.fps)
+        stage.SetStartTimeCode(self.frames[0])
+        stage.SetEndTimeCode(self.frames[-1])
+        world = UsdGeom.Xform.Define(stage, "/World")
+        stage.SetDefaultPrim(world.GetPrim())
+        radius = 0.5 * scene.particles.spacing
+        fluid = self.schema.Define(stage, PARTICLES)
+        prim = fluid.GetPrim()
+        for name, kind in self._attribute_types().items():
+            if name.startswith("primvars:"):
+                UsdGeom.PrimvarsAPI(prim).CreatePrimvar(name[9:], kind, UsdGeom.Tokens.vertex)
+            else:
+                prim.CreateAttribute(name, kind)
+        if self.points:
+            fluid.CreateWidthsAttr([2.0 * radius])
+            fluid.SetWidthsInterpolation(UsdGeom.Tokens.constant)
+        else:
+            sphere = UsdGeom.Sphere.Define(stage, f"{PARTICLES}/Prototypes/Particle")
+            sphere.CreateRadiusAttr(radius)
+            sphere.CreateExtentAttr([Gf.Vec3f(-radius), Gf.Vec3f(radius)])
+            fluid.CreatePrototypesRel().SetTargets([sphere.GetPath()])
+        if scene.container is not None:
+            box = scene.container
+            pts, counts, idx = box_mesh(box.min, box.max, box.open_top)
+            mesh = UsdGeom.Mesh.Define(stage, CONTAINER)
+            mesh.CreatePointsAttr([Gf.Vec3f(*p) for p in pts])
+            mesh.CreateFaceVertexCountsAttr(counts)
+            mesh.CreateFaceVertexIndicesAttr(idx)
+            mesh.CreateExtentAttr([Gf.Vec3f(*box.min), Gf.Vec3f(*box.max)])
+            mesh.CreateDoubleSidedAttr(True)
+            mesh.CreateDisplayOpacityAttr([0.2])
+        lo, hi = self._extent()
+        UsdGeom.Boundable(prim).CreateExtentAttr([Gf.Vec3f(*lo), Gf.Vec3f(*hi)])
+        clips = Usd.ClipsAPI(prim)
+        clips.SetClipPrimPath(PARTICLES)
+        clips.SetClipAssetPaths([Sdf.AssetPath(f"./usd/frame_{i:05d}.usdc") for i in self.frames])
+        clips.SetClipActive([Gf.Vec2d(i, k) for k, i in enumerate(self.frames)])
+        clips.SetClipTimes([Gf.Vec2d(i, i) for i in self.frames])
+        clips.SetClipManifestAssetPath(Sdf.AssetPath(f"./usd/{self._write_manifest().name}"))
+        _save_atomically(stage, self.path)
+
+    def _extent(self):
+        """Bounds (m) that hold the fluid for the whole run: the container, else the initial blocks ± 1 m."""
+        if self.scene.container is not None:
+            return self.scene.container.min, self.scene.container.max
+        lo = np.min([b.min for b in self.scene.fluid_blocks], axis=0) - 1.0
+        hi = np.max([b.max for b in self.scene.fluid_blocks], axis=0) + 1.0
+        return tuple(lo), tuple(hi)
+
+
+def _vt(value: np.ndarray):
+    """numpy → the matching Vt array (by dtype and shape)."""
+    if value.ndim == 2:
+        return Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(value, dtype=np.float32))
+    if value.dtype == np.int64:
+        return Vt.Int64Array.FromNumpy(value)
+    if value.dtype == np.int32:
+        return Vt.IntArray.FromNumpy(value)
+    return Vt.FloatArray.FromNumpy(np.ascontiguousarray(value, dtype=np.float32))
+
+
+def read_usd_frames(path: Path) -> list[dict[str, np.ndarray]]:
+    """Every time code of a run's stage as {time code, position, velocity, color, ...} arrays."""
+    stage = Usd.Stage.Open(str(path))
+    prim = stage.GetPrimAtPath(PARTICLES)
+    position = "points" if prim.IsA(UsdGeom.Points) else "positions"
+    frames = []
+    codes = prim.GetAttribute(position).GetTimeSamples()
+    for code in codes:
+        frame = {
+            "time_code": np.float64(code),
+            "time": np.float64(prim.GetAttribute(TIME_ATTR).Get(code)),
+            "position": np.array(prim.GetAttribute(position).Get(code)),
+        }
+        for attr, key in (("velocities", "velocity"), ("ids", "id"), ("primvars:displayColor", "color")):
+            a = prim.GetAttribute(attr)
+            if a and a.HasValue():
+                frame[key] = np.array(a.Get(code))
+        for name in SCALAR_PRIMVARS:
+            a = prim.GetAttribute(f"primvars:{name}")
+            if a and a.HasValue():
+                frame[name] = np.array(a.Get(code))
+        frames.append(frame)
+    return frames
