@@ -10,10 +10,11 @@ opens with every finished frame. Time code = frame index, ``timeCodesPerSecond``
 
 from __future__ import annotations
 
+import errno
 from pathlib import Path
 
 import numpy as np
-from pxr import Gf, Sdf, Usd, UsdGeom, Vt
+from pxr import Gf, Sdf, Tf, Usd, UsdGeom, Vt
 
 from warpsph.config import Scene
 from warpsph.geometry import box_mesh
@@ -25,11 +26,17 @@ SCALAR_PRIMVARS = ("density", "pressure", "speed")
 TIME_ATTR = "warpsph:time"  # simulated time of the frame (s), time-sampled
 
 
-def _save_atomically(stage, path: Path) -> None:
-    """Export a stage's root layer to ``path`` (format from its suffix) through a rename."""
+def export_layer(layer, path: Path) -> None:
+    """Export a layer to ``path`` (format from its suffix) through a rename; USD errors → OSError."""
     with atomic_path(path) as tmp:
-        if not stage.GetRootLayer().Export(str(tmp)):
-            raise OSError(f"USD could not write {path}")
+        try:
+            written = layer.Export(str(tmp))
+        except Tf.ErrorException as exc:
+            reason = next((line.split("writing file: ")[1].strip(" '") for line in str(exc).splitlines()
+                           if "writing file: " in line), "USD could not write the file")  # fmt: skip
+            raise OSError(errno.EIO, reason, str(path)) from None
+        if not written:
+            raise OSError(errno.EIO, "USD could not write the file", str(path))
 
 
 class UsdSink:
@@ -44,6 +51,7 @@ class UsdSink:
         self.clip_dir.mkdir(parents=True, exist_ok=True)
         self.scalars = [f for f in SCALAR_PRIMVARS if f in scene.output.fields]
         self.frames: list[int] = []
+        self._layer = None
         self.schema = UsdGeom.Points if points else UsdGeom.PointInstancer
 
     # -- attributes a frame carries, with their USD types ------------------------------------
@@ -88,32 +96,48 @@ class UsdSink:
         for name, value in self._values(fields).items():
             prim.CreateAttribute(name, types[name]).Set(_vt(value), index)
         prim.CreateAttribute(TIME_ATTR, types[TIME_ATTR]).Set(float(time), index)
-        _save_atomically(clip, self.clip_dir / f"frame_{index:05d}.usdc")
+        export_layer(clip.GetRootLayer(), self.clip_dir / f"frame_{index:05d}.usdc")
         self.frames.append(index)
         self._write_stage()
 
     def close(self) -> None:
         """Nothing is held open: the stage on disk is complete after every frame."""
 
-    def _write_manifest(self) -> Path:
-        path = self.clip_dir / "manifest.usda"
-        if not path.exists():
-            manifest = Usd.Stage.CreateInMemory()
-            prim = manifest.OverridePrim(PARTICLES)
-            for name, kind in self._attribute_types().items():
-                prim.CreateAttribute(name, kind)
-            _save_atomically(manifest, path)
-        return path
+    def _write_manifest(self) -> None:
+        """The clip manifest: which attributes the frame layers carry, and their types."""
+        manifest = Usd.Stage.CreateInMemory()
+        prim = manifest.OverridePrim(PARTICLES)
+        for name, kind in self._attribute_types().items():
+            prim.CreateAttribute(name, kind)
+        export_layer(manifest.GetRootLayer(), self.clip_dir / "manifest.usda")
 
     def _write_stage(self) -> None:
+        """Rewrite the small root layer: the frames so far, joined as value clips."""
+        if self._layer is None:
+            self._layer = self._base_layer()
+        layer = self._layer
+        layer.startTimeCode = float(self.frames[0])
+        layer.endTimeCode = float(self.frames[-1])
+        # Authored with Sdf on a layer no stage is using, so nothing recomposes or opens clips here.
+        clips = {
+            "primPath": PARTICLES,
+            "assetPaths": Sdf.AssetPathArray([Sdf.AssetPath(f"./usd/frame_{i:05d}.usdc") for i in self.frames]),
+            "active": Vt.Vec2dArray([Gf.Vec2d(i, k) for k, i in enumerate(self.frames)]),
+            "times": Vt.Vec2dArray([Gf.Vec2d(i, i) for i in self.frames]),
+            "manifestAssetPath": Sdf.AssetPath("./usd/manifest.usda"),
+        }
+        layer.GetPrimAtPath(PARTICLES).SetInfo("clips", {"default": clips})
+        export_layer(layer, self.path)
+
+    def _base_layer(self):
+        """The stage without its clips: metadata, the instancer and its prototype, the container."""
+        self._write_manifest()
         scene = self.scene
         stage = Usd.Stage.CreateInMemory()
         UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
         UsdGeom.SetStageMetersPerUnit(stage, 1.0)
         stage.SetTimeCodesPerSecond(scene.time.fps)
         stage.SetFramesPerSecond(scene.time.fps)
-        stage.SetStartTimeCode(self.frames[0])
-        stage.SetEndTimeCode(self.frames[-1])
         world = UsdGeom.Xform.Define(stage, "/World")
         stage.SetDefaultPrim(world.GetPrim())
         radius = 0.5 * scene.particles.spacing
@@ -144,13 +168,9 @@ class UsdSink:
             mesh.CreateDisplayOpacityAttr([0.2])
         lo, hi = self._extent()
         UsdGeom.Boundable(prim).CreateExtentAttr([Gf.Vec3f(*lo), Gf.Vec3f(*hi)])
-        clips = Usd.ClipsAPI(prim)
-        clips.SetClipPrimPath(PARTICLES)
-        clips.SetClipAssetPaths([Sdf.AssetPath(f"./usd/frame_{i:05d}.usdc") for i in self.frames])
-        clips.SetClipActive([Gf.Vec2d(i, k) for k, i in enumerate(self.frames)])
-        clips.SetClipTimes([Gf.Vec2d(i, i) for i in self.frames])
-        clips.SetClipManifestAssetPath(Sdf.AssetPath(f"./usd/{self._write_manifest().name}"))
-        _save_atomically(stage, self.path)
+        layer = Sdf.Layer.CreateAnonymous(self.path.suffix)
+        layer.TransferContent(stage.GetRootLayer())  # a copy that no stage composes
+        return layer
 
     def _extent(self):
         """Bounds (m) that hold the fluid for the whole run: the container, else the initial blocks ± 1 m."""
