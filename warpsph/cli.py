@@ -1,4 +1,4 @@
-"""Command line: ``warpsph run | validate | export | schema``.
+"""Command line: ``warpsph run | validate | export | render | schema``.
 
 Bad input ends with one line on stderr and exit code 2; a diverged run with exit code 3.
 """
@@ -59,6 +59,43 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def parse_size(text: str) -> tuple[int, int]:
+    width, sep, height = text.partition("x")
+    if not (sep and width.isdigit() and height.isdigit()):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected WIDTHxHEIGHT, e.g. 1280x720")
+    return int(width), int(height)
+
+
+def parse_frames(text: str) -> slice:
+    start, sep, stop = text.partition(":")
+    if not sep or not all(part.isdigit() or part == "" for part in (start, stop)):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected A:B (frame indices, B excluded; either may be empty)")
+    return slice(int(start) if start else None, int(stop) if stop else None)
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
+    from warpsph.config import Render
+    from warpsph.io.export import run_frames, run_scene_file
+    from warpsph.render import render_frames
+
+    run_dir = Path(args.run_dir)
+    scene = run_scene_file(run_dir)
+    options = (scene.output.render or Render()).model_dump()
+    options.update({k: v for k, v in (("size", args.size), ("fps", args.fps), ("color", args.color)) if v})
+    try:
+        options = Render.model_validate(options)
+    except ValidationError as exc:
+        raise ConfigError(f"render: {exc.errors()[0]['loc'][0]}: {exc.errors()[0]['msg']}") from None
+    frames = list(enumerate(run_frames(run_dir)))[args.frames or slice(None)]
+    result = render_frames(run_dir, scene, frames, options, progress=not args.quiet)
+    print(
+        f"rendered {result['png']} frames to {run_dir / 'png'}" + (f" and {result['mp4']}" if "mp4" in result else "")
+    )
+    return 0
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(scene_schema(), indent=2))
     return 0
@@ -88,6 +125,15 @@ def parser() -> argparse.ArgumentParser:
     export.add_argument("run_dir", help="folder a run wrote")
     export.add_argument("--to", choices=("usd", "vtu"), required=True)
     export.set_defaults(func=cmd_export)
+
+    render = sub.add_parser("render", help="render a finished run to PNG frames and an MP4, off-screen")
+    render.add_argument("run_dir", help="folder a run wrote")
+    render.add_argument("--size", type=parse_size, help="WIDTHxHEIGHT in pixels (default 1280x720)")
+    render.add_argument("--fps", type=float, help="movie frame rate (default the run's fps)")
+    render.add_argument("--frames", type=parse_frames, help="A:B, frame indices to render (B excluded)")
+    render.add_argument("--color", choices=("velocity", "position", "speed", "density", "pressure"))
+    render.add_argument("--quiet", action="store_true", help="no progress bar")
+    render.set_defaults(func=cmd_render)
 
     schema = sub.add_parser("schema", help="print the JSON Schema of scene files")
     schema.set_defaults(func=cmd_schema)

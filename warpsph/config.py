@@ -139,6 +139,29 @@ class UsdOptions(_Model):
     """Write ``fluid.usda`` instead of ``fluid.usdc``."""
 
 
+class Camera(_Model):
+    position: Vec3
+    focal_point: Vec3
+    up: Vec3 = (0.0, 1.0, 0.0)
+    view_angle: Annotated[float, Field(gt=0.0, lt=180.0)] = 30.0
+    """Vertical field of view (degrees)."""
+
+
+class Render(_Model):
+    """Off-screen pictures of the run: ``png/frame_NNNNN.png`` for every frame, ``movie.mp4``."""
+
+    mp4: bool = True
+    size: tuple[Annotated[int, Field(ge=16, multiple_of=2)], Annotated[int, Field(ge=16, multiple_of=2)]] = (1280, 720)
+    """Width and height in pixels (even, as H.264 in yuv420p needs)."""
+    fps: PositiveFloat | None = None
+    """Movie frame rate; default the scene's output fps (real time)."""
+    color: Literal["velocity", "position", "speed", "density", "pressure"] = "velocity"
+    camera: Camera | None = None
+    """Default: looks at the container from the front, slightly above and to the side."""
+    point_size: PositiveFloat | None = None
+    """Sprite size in pixels; default from the particle spacing and the camera's view."""
+
+
 class Output(_Model):
     directory: str = "outputs"
     """Root under which the run's folder <name> is made (``--out`` replaces root and name)."""
@@ -147,6 +170,8 @@ class Output(_Model):
     fields: tuple[Literal["velocity", "density", "pressure", "speed", "color"], ...] = ("velocity", "color")
     """Per-particle fields stored with each frame besides position and id; only these are computed."""
     usd: UsdOptions = UsdOptions()
+    render: Render | None = None
+    """Render while the run goes (PNG per frame, MP4 at the end); ``warpsph render`` does it after."""
 
 
 class Scene(_Model):
@@ -164,8 +189,16 @@ class Scene(_Model):
 
     @model_validator(mode="after")
     def _consistent(self) -> Scene:
-        if "color" in self.output.fields and self.color is None:
+        fields = self.output.fields
+        if "color" in fields and self.color is None:
             raise ValueError("output.fields lists 'color' but the scene has no 'color' section")
+        render = self.output.render
+        if render is not None:
+            needs = {"velocity": ("velocity", "color"), "speed": ("speed", "velocity")}.get(
+                render.color, (render.color,)
+            )
+            if render.color != "position" and not set(needs) & set(fields):
+                raise ValueError(f"output.render.color {render.color!r} needs one of {list(needs)} in output.fields")
         if self.container is not None:
             h = self.particles.support_radius
             size = [hi - lo for lo, hi in zip(self.container.min, self.container.max)]

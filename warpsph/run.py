@@ -69,6 +69,10 @@ def make_sinks(scene: Scene, out_dir: Path) -> list[Sink]:
             sinks.append(VtuSink(out_dir, scene))
         else:
             sinks.append(NpzSink(out_dir))
+    if scene.output.render is not None:
+        from warpsph.render import RenderSink
+
+        sinks.append(RenderSink(out_dir, scene))
     return sinks
 
 
@@ -157,7 +161,8 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
         t0 = time.perf_counter()
         check_finite(solver)
         errors.append(density_error(solver))
-        writer.submit(index, solver.time, frame_fields(solver, scene))
+        if writer.sinks:
+            writer.submit(index, solver.time, frame_fields(solver, scene))
         manifest["frames"] = index + 1
         phases["output"] += time.perf_counter() - t0
 

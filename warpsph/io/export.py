@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -30,23 +31,28 @@ def stored_formats(run_dir: Path) -> list[str]:
     return found
 
 
-def read_run_frames(run_dir: Path, exclude: str | None = None) -> list[dict[str, np.ndarray]]:
-    """Every stored frame as {time, position, id, and the stored fields} arrays."""
+def run_frames(run_dir: Path, exclude: str | None = None) -> list[Callable[[], dict[str, np.ndarray]]]:
+    """One loader per stored frame, from the cheapest format the run wrote (not ``exclude``)."""
     formats = [f for f in stored_formats(run_dir) if f != exclude]
     if not formats:
         raise ConfigError(f"{run_dir}: no stored frames to read (npz, vtu or usd)")
     if formats[0] == "npz":
-        from warpsph.io.frames import read_npz_frames
+        from warpsph.io.frames import npz_frames
 
-        return read_npz_frames(run_dir)
+        return npz_frames(run_dir)
     if formats[0] == "vtu":
-        from warpsph.io.vtk import read_vtu_frames
+        from warpsph.io.vtk import vtu_frames
 
-        return read_vtu_frames(run_dir)
-    from warpsph.io.usd import read_usd_frames
+        return vtu_frames(run_dir)
+    from warpsph.io.usd import usd_frames
 
     usd = run_dir / "fluid.usdc"
-    return read_usd_frames(usd if usd.is_file() else run_dir / "fluid.usda")
+    return usd_frames(usd if usd.is_file() else run_dir / "fluid.usda")
+
+
+def read_run_frames(run_dir: Path, exclude: str | None = None) -> list[dict[str, np.ndarray]]:
+    """Every stored frame as {time, position, id, and the stored fields} arrays."""
+    return [load() for load in run_frames(run_dir, exclude)]
 
 
 def export_run(run_dir: Path, to: str) -> int:
@@ -55,9 +61,10 @@ def export_run(run_dir: Path, to: str) -> int:
 
     scene = run_scene_file(run_dir)
     scene = scene.model_copy(update={"output": scene.output.model_copy(update={"formats": (to,)})})
-    frames = read_run_frames(run_dir, exclude=to)
+    frames = run_frames(run_dir, exclude=to)
     sinks = make_sinks(scene, run_dir)
-    for index, frame in enumerate(frames):
+    for index, load in enumerate(frames):
+        frame = load()
         for sink in sinks:
             sink.write(index, float(frame["time"]), frame)
     for sink in sinks:

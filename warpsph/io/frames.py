@@ -6,7 +6,9 @@ Each frame holds the simulated time and the per-particle arrays, and is written 
 
 from __future__ import annotations
 
+import functools
 import io
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -30,9 +32,11 @@ class NpzSink:
         """Nothing is held open."""
 
 
-def read_npz_frames(run_dir: Path) -> list[dict[str, np.ndarray]]:
-    frames = []
-    for path in sorted((run_dir / "frames").glob("frame_*.npz")):
+def npz_frames(run_dir: Path) -> list[Callable[[], dict[str, np.ndarray]]]:
+    """One loader per stored frame, in order; each returns {time, position, id, fields...}."""
+
+    def load(path: Path) -> dict[str, np.ndarray]:
         with np.load(path) as data:
-            frames.append({key: data[key] for key in data.files})
-    return frames
+            return {key: data[key] for key in data.files}
+
+    return [functools.partial(load, p) for p in sorted((run_dir / "frames").glob("frame_*.npz"))]

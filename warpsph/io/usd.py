@@ -11,6 +11,8 @@ opens with every finished frame. Time code = frame index, ``timeCodesPerSecond``
 from __future__ import annotations
 
 import errno
+import functools
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -192,26 +194,23 @@ def _vt(value: np.ndarray):
     return Vt.FloatArray.FromNumpy(np.ascontiguousarray(value, dtype=np.float32))
 
 
-def read_usd_frames(path: Path) -> list[dict[str, np.ndarray]]:
-    """Every time code of a run's stage as {time code, position, velocity, color, ...} arrays."""
+def usd_frames(path: Path) -> list[Callable[[], dict[str, np.ndarray]]]:
+    """One loader per time code of a run's stage; each returns {time_code, time, position, ...}."""
     stage = Usd.Stage.Open(str(path))
     prim = stage.GetPrimAtPath(PARTICLES)
     position = "points" if prim.IsA(UsdGeom.Points) else "positions"
-    frames = []
-    codes = prim.GetAttribute(position).GetTimeSamples()
-    for code in codes:
+    names = {"velocities": "velocity", "ids": "id", "primvars:displayColor": "color"}
+    names.update({f"primvars:{name}": name for name in SCALAR_PRIMVARS})
+    present = {attr: key for attr, key in names.items() if prim.GetAttribute(attr).HasAuthoredValue()}
+
+    def load(code: float) -> dict[str, np.ndarray]:
+        prim = stage.GetPrimAtPath(PARTICLES)  # the closure keeps the stage open
         frame = {
             "time_code": np.float64(code),
             "time": np.float64(prim.GetAttribute(TIME_ATTR).Get(code)),
             "position": np.array(prim.GetAttribute(position).Get(code)),
         }
-        for attr, key in (("velocities", "velocity"), ("ids", "id"), ("primvars:displayColor", "color")):
-            a = prim.GetAttribute(attr)
-            if a and a.HasValue():
-                frame[key] = np.array(a.Get(code))
-        for name in SCALAR_PRIMVARS:
-            a = prim.GetAttribute(f"primvars:{name}")
-            if a and a.HasValue():
-                frame[name] = np.array(a.Get(code))
-        frames.append(frame)
-    return frames
+        frame.update({key: np.array(prim.GetAttribute(attr).Get(code)) for attr, key in present.items()})
+        return frame
+
+    return [functools.partial(load, code) for code in prim.GetAttribute(position).GetTimeSamples()]

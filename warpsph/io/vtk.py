@@ -7,6 +7,8 @@ and is itself rewritten atomically after each frame. The container is ``containe
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -62,16 +64,17 @@ class VtuSink:
         """Nothing is held open: ``fluid.pvd`` is complete after every frame."""
 
 
-def read_vtu_frames(run_dir: Path) -> list[dict[str, np.ndarray]]:
-    """Every frame of a run's ``fluid.pvd`` as {time, position, velocity, ...} arrays."""
+def vtu_frames(run_dir: Path) -> list[Callable[[], dict[str, np.ndarray]]]:
+    """One loader per frame of a run's ``fluid.pvd``; each returns {time, position, fields...}."""
     import xml.etree.ElementTree as ET
 
-    import meshio
+    def load(time: float, path: Path) -> dict[str, np.ndarray]:
+        import meshio
 
-    frames = []
-    for dataset in ET.parse(run_dir / "fluid.pvd").getroot().iter("DataSet"):
-        mesh = meshio.read(run_dir / dataset.get("file"))
-        frame = {"time": np.float64(dataset.get("timestep")), "position": mesh.points}
+        mesh = meshio.read(path)
+        frame = {"time": np.float64(time), "position": mesh.points}
         frame.update({key: np.asarray(value) for key, value in mesh.point_data.items()})
-        frames.append(frame)
-    return frames
+        return frame
+
+    root = ET.parse(run_dir / "fluid.pvd").getroot()
+    return [functools.partial(load, float(d.get("timestep")), run_dir / d.get("file")) for d in root.iter("DataSet")]

@@ -1,0 +1,100 @@
+"""Benchmark: what writing USD + VTU costs a run, with the writer thread overlapping the solver.
+
+The same scene (a water column of N particles collapsing in a box, colour + velocity written)
+runs twice in this process: once writing nothing, once writing ``usd`` and ``vtu``. A fixed time
+step gives exactly K substeps per output frame (K = 300 is 30 fps at Δt ≈ 1e-4 s, typical of
+WCSPH). Reported per size: wall times, the main thread's per-frame cost (device→host copy,
+colour), the writer thread's busy time, and the export share (wall_with − wall_without) / wall_with.
+
+    python pipelines/bench_export.py --device cuda:0 --sizes 100000 1000000 --frames 6
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+import warp as wp
+
+from warpsph.config import scene_from_dict
+from warpsph.run import run_scene
+
+
+def column_scene(particles: int, device: str, formats: list[str], frames: int, substeps: int):
+    spacing = 0.01
+    side = round((particles / 2) ** (1 / 3))  # a column side × 2 side × side particles
+    edge = side * spacing
+    dt = 0.4 * spacing / 25.0
+    return scene_from_dict(
+        {
+            "name": "bench_export",
+            "device": device,
+            "particles": {"spacing": spacing},
+            "fluid_blocks": [{"min": [0, 0, 0], "max": [edge, 2 * edge, edge]}],
+            "container": {"type": "box", "min": [0, 0, 0], "max": [3 * edge, 2.5 * edge, edge]},
+            "physics": {"eos": {"type": "tait", "speed_of_sound": 25.0}, "artificial_viscosity": 0.02},
+            "time": {"end_time": frames * substeps * dt, "fps": 1.0 / (substeps * dt), "dt": dt},
+            "output": {"formats": formats, "fields": ["velocity", "color"]},
+        }
+    )
+
+
+def bench(particles: int, device: str, frames: int, substeps: int) -> dict:
+    row = {"particles": particles, "frames": frames + 1, "substeps_per_frame": substeps}
+    for label, formats in (("none", []), ("usd+vtu", ["usd", "vtu"])):
+        scene = column_scene(particles, device, formats, frames, substeps)
+        warm = scene.model_copy(update={"time": scene.time.model_copy(update={"end_time": 2 * scene.time.dt})})
+        with tempfile.TemporaryDirectory() as out:
+            run_scene(warm, Path(out), progress=False)  # compiles the kernels
+        with tempfile.TemporaryDirectory() as out:
+            manifest = run_scene(scene, Path(out), progress=False)
+            size = sum(f.stat().st_size for f in Path(out).rglob("*") if f.is_file())
+        phases = manifest["phase_wall_time_s"]
+        row.update(
+            {
+                "device": manifest["device"],
+                "particles": manifest["particles"],
+                f"wall_s_{label}": manifest["wall_time_s"],
+                f"main_output_s_per_frame_{label}": phases["output"] / (frames + 1),
+                f"writer_s_per_frame_{label}": phases["writer_thread"] / (frames + 1),
+                f"bytes_{label}": size,
+            }
+        )
+    row["export_share"] = 1.0 - row["wall_s_none"] / row["wall_s_usd+vtu"]
+    return row
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[100_000])
+    parser.add_argument("--frames", type=int, default=4)
+    parser.add_argument("--substeps", type=int, default=300, help="substeps per output frame")
+    parser.add_argument("--out", default="outputs/bench")
+    args = parser.parse_args()
+    wp.config.log_level = 30
+    rows = [bench(n, args.device, args.frames, args.substeps) for n in args.sizes]
+    lines = [
+        "| device | particles | substeps/frame | frames | wall, no output (s) | wall, USD+VTU (s) "
+        "| main thread / frame (s) | writer thread / frame (s) | MB written | export share |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['device']} | {r['particles']:,} | {r['substeps_per_frame']} | {r['frames']} "
+            f"| {r['wall_s_none']:.2f} | {r['wall_s_usd+vtu']:.2f} | {r['main_output_s_per_frame_usd+vtu']:.3f} "
+            f"| {r['writer_s_per_frame_usd+vtu']:.3f} | {r['bytes_usd+vtu'] / 1e6:.1f} "
+            f"| {100 * r['export_share']:.1f} % |"
+        )
+    text = "\n".join(lines)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench_export.json").write_text(json.dumps(rows, indent=2))
+    (out / "bench_export.md").write_text(text + "\n")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
