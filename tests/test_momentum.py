@@ -33,7 +33,8 @@ def test_momentum_of_a_random_cloud_is_conserved():
     for _ in range(150):
         solver.substep(1.0)
     p1 = solver.field("velocity").astype(np.float64).sum(axis=0)
-    moved = np.abs(solver.field("position") - x).max()
+    order = np.argsort(solver.field("id"))  # rows are reordered by grid cell as the run goes
+    moved = np.abs(solver.field("position")[order] - x).max()
     assert moved > 0.01  # the cloud really evolved
     assert np.abs(solver.field("acceleration")).max() > 1.0  # and forces acted
     assert np.linalg.norm(p1 - p0) / np.linalg.norm(p0) < 1e-5

@@ -43,7 +43,7 @@ def build_solver(scene: Scene, device: str | None = None) -> WCSPHSolver:
 
 def frame_fields(solver: WCSPHSolver, scene: Scene) -> dict[str, np.ndarray]:
     """Copies of position, id and the fields the scene asks for; nothing else is computed."""
-    fields = {"position": solver.field("position").copy(), "id": np.arange(solver.count, dtype=np.int64)}
+    fields = {"position": solver.field("position").copy(), "id": solver.field("id").astype(np.int64)}
     for name in scene.output.fields:
         if name == "color":
             fields["color"] = particle_colors(solver, scene)

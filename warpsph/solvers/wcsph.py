@@ -27,6 +27,7 @@ from warpsph.timestep import MAX_ACCEL2, MAX_SPEED2, TimeStepLimits, choose_time
 
 HASH_GRID_DIM = 128
 MAX_CHUNK = 64
+SORT_EVERY = 32  # substeps between reorderings of the particle arrays by grid cell
 
 
 @wp.struct
@@ -165,6 +166,14 @@ def surface_normals(
 
 
 @wp.func
+def record_max(stats: wp.array(dtype=float), slot: int, value: float):
+    """stats[slot] = max(stats[slot], value); the plain read first skips most of the atomics,
+    which all contend for one address (the stored value only grows, so skipping is safe)."""
+    if value > stats[slot]:
+        wp.atomic_max(stats, slot, value)
+
+
+@wp.func
 def ramped_gravity(gravity: wp.vec3, ramp_time: float, t: float):
     """g · ½(sin(π(t/T − ½)) + 1) for t < T (Adami et al. 2012, §6.1): no pressure shock at start."""
     if t >= ramp_time:
@@ -253,7 +262,7 @@ def acceleration_kernel(terms: Terms) -> wp.Kernel:
                         params.gradient_scale * spiky_gradient(d, r, h),
                     )
         accel[i] = a
-        wp.atomic_max(stats, MAX_ACCEL2, wp.dot(a, a))
+        record_max(stats, MAX_ACCEL2, wp.dot(a, a))
 
     return accelerations
 
@@ -301,9 +310,30 @@ def integrate_kernel(box: bool) -> wp.Kernel:
             vi = wp.spatial_bottom(xv)
         v[i] = vi
         x[i] = xi
-        wp.atomic_max(stats, MAX_SPEED2, wp.dot(vi, vi))
+        record_max(stats, MAX_SPEED2, wp.dot(vi, vi))
 
     return symplectic_euler
+
+
+@wp.kernel(enable_backward=False)
+def sort_by_cell(
+    grid: wp.uint64,
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    density: wp.array(dtype=float),
+    ids: wp.array(dtype=wp.int32),
+    x_sorted: wp.array(dtype=wp.vec3),
+    v_sorted: wp.array(dtype=wp.vec3),
+    density_sorted: wp.array(dtype=float),
+    ids_sorted: wp.array(dtype=wp.int32),
+):
+    """Gather the particle state in hash-grid cell order, so neighbours sit close in memory."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    x_sorted[tid] = x[i]
+    v_sorted[tid] = v[i]
+    density_sorted[tid] = density[i]
+    ids_sorted[tid] = ids[i]
 
 
 def resolve_device(name: str) -> str:
@@ -364,6 +394,8 @@ class WCSPHSolver:
         with wp.ScopedDevice(self.device):
             self.x = wp.array(positions, dtype=wp.vec3)
             self.v = wp.array(velocities, dtype=wp.vec3)
+            self.ids = wp.array(np.arange(self.count), dtype=wp.int32)
+            self._spare = (wp.empty_like(self.x), wp.empty_like(self.v), wp.empty(self.count), wp.empty_like(self.ids))
             self.accel = wp.zeros(self.count, dtype=wp.vec3)
             # Start at rest density: the continuity equation then keeps free-surface particles
             # from being under-dense (a summation density would make them so).
@@ -407,6 +439,8 @@ class WCSPHSolver:
         n, h = self.count, self.params.support_radius
         with wp.ScopedDevice(self.device):
             self.grid.build(self.x, h)
+            if self.steps % SORT_EVERY == 0:
+                self._sort_by_cell()
             wp.launch(
                 self._continuity,
                 n,
@@ -450,6 +484,13 @@ class WCSPHSolver:
             )
         self.steps += 1
 
+    def _sort_by_cell(self) -> None:
+        """Reorder x, v, ρ and the ids by cell (then rebuild the grid): coalesced neighbour reads."""
+        state = (self.x, self.v, self.density, self.ids)
+        wp.launch(sort_by_cell, self.count, inputs=(self.grid.id, *state), outputs=self._spare)
+        (self.x, self.v, self.density, self.ids), self._spare = self._spare, state
+        self.grid.build(self.x, self.params.support_radius)
+
     def advance_to(self, frame_end: float) -> None:
         """Substep until the simulated clock reaches ``frame_end`` (s), syncing once per chunk."""
         if self.count == 0:
@@ -466,8 +507,12 @@ class WCSPHSolver:
                 self.substep(frame_end)
 
     def field(self, name: str) -> np.ndarray:
-        """A per-particle field as a host array: position, velocity, density, pressure, acceleration."""
+        """A per-particle field as a host array: position, velocity, density, pressure, acceleration, id.
+
+        Particles are reordered by grid cell every few substeps; ``id`` says which particle each row is.
+        """
         arrays = {
+            "id": self.ids,
             "position": self.x,
             "velocity": self.v,
             "density": self.density,
