@@ -138,7 +138,7 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
     atomic_write_bytes(out_dir / "scene.resolved.yaml", yaml.safe_dump(scene.model_dump(mode="json")).encode())
     device = resolve_device(device or scene.device)
     wp.config.log_level = 30
-    phases = {"setup": 0.0, "simulate": 0.0, "output": 0.0, "writer_thread": 0.0}
+    phases: dict = {"setup": 0.0, "simulate": 0.0, "output": 0.0}
     solver = build_solver(scene, device)
     writer = FrameWriter(make_sinks(scene, out_dir))
     manifest = {
@@ -167,7 +167,7 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
         phases["output"] += time.perf_counter() - t0
 
     def finish(status: str, **extra) -> dict:
-        phases["writer_thread"] = writer.seconds
+        phases["writer_threads"] = writer.seconds  # per sink, overlapped with the simulation
         manifest.update(
             status=status,
             steps=solver.steps,

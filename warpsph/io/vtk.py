@@ -8,7 +8,10 @@ and is itself rewritten atomically after each frame. The container is ``containe
 from __future__ import annotations
 
 import functools
+import os
+import threading
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -36,13 +39,22 @@ def pvd_text(entries: list[tuple[float, str]]) -> str:
 
 
 class VtuSink:
-    """Writes frames into ``vtu/`` and ``fluid.pvd`` under a run directory."""
+    """Writes frames into ``vtu/`` and ``fluid.pvd`` under a run directory.
 
-    def __init__(self, run_dir: Path, scene: Scene):
+    zlib compression dominates the cost of a frame and releases the GIL, so frames are compressed
+    by a few threads at once; ``fluid.pvd`` always lists the frames finished so far, in time order.
+    """
+
+    def __init__(self, run_dir: Path, scene: Scene, workers: int | None = None):
         self.run_dir = run_dir
         self.scene = scene
         (run_dir / "vtu").mkdir(parents=True, exist_ok=True)
-        self.entries: list[tuple[float, str]] = []
+        workers = workers or max(1, min(4, (os.cpu_count() or 2) - 1))
+        self._pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="warpsph-vtu")
+        self._slots = threading.BoundedSemaphore(2 * workers)  # frames in flight: bounded memory
+        self._futures: list[Future] = []
+        self._finished: dict[int, tuple[float, str]] = {}
+        self._lock = threading.Lock()
         if scene.container is not None:
             box = scene.container
             points, counts, indices = box_mesh(box.min, box.max, box.open_top)
@@ -50,6 +62,13 @@ class VtuSink:
             _write_vtu(run_dir / "container.vtu", points, [("quad", quads)], {})
 
     def write(self, index: int, time: float, fields: dict[str, np.ndarray]) -> None:
+        self._raise_failed()
+        self._slots.acquire()
+        future = self._pool.submit(self._write_frame, index, time, fields)
+        future.add_done_callback(lambda _: self._slots.release())
+        self._futures.append(future)
+
+    def _write_frame(self, index: int, time: float, fields: dict[str, np.ndarray]) -> None:
         x = fields["position"].astype(np.float32)
         n = len(x)
         data = {"id": fields["id"] if "id" in fields else np.arange(n, dtype=np.int64)}
@@ -57,11 +76,24 @@ class VtuSink:
             data[name] = fields[name].astype(np.float32)
         name = f"vtu/frame_{index:05d}.vtu"
         _write_vtu(self.run_dir / name, x, [("vertex", np.arange(n).reshape(-1, 1))], data)
-        self.entries.append((float(time), name))
-        atomic_write_bytes(self.run_dir / "fluid.pvd", pvd_text(self.entries).encode())
+        with self._lock:
+            self._finished[index] = (float(time), name)
+            entries = [self._finished[i] for i in sorted(self._finished)]
+            atomic_write_bytes(self.run_dir / "fluid.pvd", pvd_text(entries).encode())
+
+    def _raise_failed(self) -> None:
+        for future in self._futures:
+            if future.done() and future.exception() is not None:
+                raise future.exception()
+        self._futures = [f for f in self._futures if not f.done()]
 
     def close(self) -> None:
-        """Nothing is held open: ``fluid.pvd`` is complete after every frame."""
+        """Wait for the frames in flight; re-raise the first writing error."""
+        try:
+            for future in self._futures:
+                future.result()
+        finally:
+            self._pool.shutdown(wait=True)
 
 
 def vtu_frames(run_dir: Path) -> list[Callable[[], dict[str, np.ndarray]]]:

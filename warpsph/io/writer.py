@@ -1,4 +1,4 @@
-"""Frames leave the solver's path: a background thread hands them to every output sink in order."""
+"""Frames leave the solver's path: each output sink writes on its own background thread, in order."""
 
 from __future__ import annotations
 
@@ -18,44 +18,64 @@ class Sink(Protocol):
     def close(self) -> None: ...
 
 
+class _SinkThread:
+    """One sink fed through a bounded queue by one thread; the first error is kept for the caller."""
+
+    def __init__(self, sink: Sink, depth: int):
+        self.sink = sink
+        self.seconds = 0.0  # wall time this sink spent writing
+        self.error: BaseException | None = None
+        self.queue: queue.Queue = queue.Queue(maxsize=depth)
+        self.thread = threading.Thread(target=self._work, name=f"warpsph-{type(sink).__name__}", daemon=True)
+        self.thread.start()
+
+    def _guarded(self, call, *args) -> None:
+        start = time.perf_counter()
+        try:
+            call(*args)
+        except OSError as exc:
+            self.error = OutputError(f"{exc.filename or 'output'}: cannot write ({exc.strerror or exc})")
+        except BaseException as exc:  # surfaced to the caller by FrameWriter
+            self.error = exc
+        self.seconds += time.perf_counter() - start
+
+    def _work(self) -> None:
+        while (item := self.queue.get()) is not None:
+            if self.error is None:
+                self._guarded(self.sink.write, *item)
+
+    def stop(self) -> None:
+        self.queue.put(None)
+        self.thread.join()
+        if self.error is None:
+            self._guarded(self.sink.close)
+
+
 class FrameWriter:
-    """Queue of frames (at most ``depth`` waiting) written by one thread; errors surface on the caller."""
+    """Hands every frame to every sink; sinks write concurrently, each keeps frame order."""
 
     def __init__(self, sinks: list[Sink], depth: int = 2):
         self.sinks = sinks
-        self.seconds = 0.0  # wall time spent writing, on the writer thread
-        self._queue: queue.Queue = queue.Queue(maxsize=depth)
-        self._error: BaseException | None = None
-        self._thread = threading.Thread(target=self._work, name="warpsph-writer", daemon=True)
-        self._thread.start()
+        self._threads = [_SinkThread(sink, depth) for sink in sinks]
 
-    def _work(self) -> None:
-        while (item := self._queue.get()) is not None:
-            if self._error is None:
-                start = time.perf_counter()
-                try:
-                    for sink in self.sinks:
-                        sink.write(*item)
-                except OSError as exc:
-                    self._error = OutputError(f"{exc.filename or 'output'}: cannot write ({exc.strerror or exc})")
-                except BaseException as exc:  # surfaced to the caller in _raise
-                    self._error = exc
-                self.seconds += time.perf_counter() - start
-            self._queue.task_done()
+    @property
+    def seconds(self) -> dict[str, float]:
+        """Busy wall time of each sink's thread (s)."""
+        return {type(t.sink).__name__: t.seconds for t in self._threads}
 
     def _raise(self) -> None:
-        if self._error is not None:
-            raise self._error
+        for t in self._threads:
+            if t.error is not None:
+                raise t.error
 
     def submit(self, index: int, time_s: float, fields: dict[str, np.ndarray]) -> None:
-        """Queue a frame; ``fields`` must not be changed afterwards (pass copies)."""
+        """Queue a frame for every sink; ``fields`` must not be changed afterwards (pass copies)."""
         self._raise()
-        self._queue.put((index, time_s, fields))
+        for t in self._threads:
+            t.queue.put((index, time_s, fields))
 
     def close(self) -> None:
-        """Write what is queued, stop the thread, close the sinks; re-raise a writing error."""
-        self._queue.put(None)
-        self._thread.join()
-        for sink in self.sinks:
-            sink.close()
+        """Write what is queued, stop the threads, close the sinks; re-raise a writing error."""
+        for t in self._threads:
+            t.stop()
         self._raise()
