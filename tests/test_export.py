@@ -102,7 +102,7 @@ def test_vtu_series_reads_back_with_pyvista_and_vtk(run_dir):
     grid = xml.GetOutput()
     assert grid.GetNumberOfPoints() == len(truth[3]["position"])
     assert grid.GetPointData().GetArray("velocity").GetNumberOfComponents() == 3
-    assert pv.read(out / "container.vtu").n_cells == 6
+    assert pv.read(out / "container.vtu").n_cells == 12  # a closed box: 6 faces of 2 triangles
 
 
 def test_export_command_rewrites_either_format(run_dir, tmp_path):

@@ -6,9 +6,12 @@ S = min((|(x, y)|/scale)^e, 1) with e = 2 in the paper, value V = 1, then HSV â†
 standard sectors (Smith 1978; the paper's code swaps sectors 0, 2 and 4).
 """
 
+import numpy as np
 import warp as wp
 
+from warpsph.config import Scene
 from warpsph.kernels import PI
+from warpsph.shapes import ContainerGeometry
 
 
 @wp.func
@@ -59,3 +62,11 @@ def position_color_kernel(
     i = wp.tid()
     p = position[i] - centre
     rgb[i] = paper_color(p[0], p[1], scale, exponent)
+
+
+def color_centre(scene: Scene, positions: np.ndarray) -> np.ndarray:
+    """Origin of the paper's position colouring: the container's centre, else the fluid's."""
+    if scene.container is not None:
+        lo, hi = ContainerGeometry(scene.container).bounds()
+        return (lo + hi) / 2
+    return positions.mean(axis=0) if len(positions) else np.zeros(3)

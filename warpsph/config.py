@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from warpsph.errors import ConfigError
 
@@ -41,19 +41,118 @@ class FluidBlock(_Model):
         return self
 
 
-class BoxContainer(_Model):
-    """Axis-aligned box [min, max] (m) whose walls are sampled with boundary particles."""
+class Placement(_Model):
+    """Where a container's local frame sits in the world: x_world = position + R · (scale · x_local)."""
+
+    position: Vec3 = (0.0, 0.0, 0.0)
+    rotation_deg: Vec3 = (0.0, 0.0, 0.0)
+    """Rotations about the world x, then y, then z axis (degrees); e.g. [0, 0, 12] tilts by 12°."""
+    scale: PositiveFloat = 1.0
+    open_top: bool = False
+    """No wall across the top (local +y) of the shape: an open tank or a bottle's mouth."""
+
+
+class BoxContainer(Placement):
+    """A box [min, max] (m, local frame) whose walls are sampled with boundary particles."""
 
     type: Literal["box"] = "box"
     min: Vec3
     max: Vec3
-    open_top: bool = False
-    """Leave out the wall at max along the up axis."""
 
     @model_validator(mode="after")
     def _ordered(self) -> BoxContainer:
         if any(hi <= lo for lo, hi in zip(self.min, self.max)):
             raise ValueError("max must be > min on every axis")
+        return self
+
+
+class CylinderContainer(Placement):
+    """Upright cylinder, axis local y, base at y = 0."""
+
+    type: Literal["cylinder"]
+    radius: PositiveFloat
+    height: PositiveFloat
+
+
+class CapsuleContainer(Placement):
+    """Cylinder of the given straight height with hemispherical ends, lowest point at y = 0."""
+
+    type: Literal["capsule"]
+    radius: PositiveFloat
+    height: PositiveFloat
+
+
+class SphereContainer(Placement):
+    """Sphere with its lowest point at y = 0."""
+
+    type: Literal["sphere"]
+    radius: PositiveFloat
+
+
+class BottleContainer(Placement):
+    """Body (cylinder), shoulder (cone), neck (cylinder) and an open mouth, bottom at y = 0."""
+
+    type: Literal["bottle"]
+    body_radius: PositiveFloat
+    body_height: PositiveFloat
+    shoulder_height: PositiveFloat
+    neck_radius: PositiveFloat
+    neck_height: PositiveFloat
+    open_top: bool = True
+
+    @model_validator(mode="after")
+    def _neck(self) -> BottleContainer:
+        if self.neck_radius >= self.body_radius:
+            raise ValueError("neck_radius must be smaller than body_radius")
+        return self
+
+
+class MeshContainer(Placement):
+    """A closed triangle mesh (OBJ, STL, PLY, … read by meshio); the fluid lives inside it."""
+
+    type: Literal["mesh"]
+    path: str
+    """Mesh file; a relative path is relative to the scene file."""
+
+    @field_validator("path")
+    @classmethod
+    def _resolve(cls, value: str, info: ValidationInfo) -> str:
+        base = (info.context or {}).get("base_dir")
+        path = Path(value) if Path(value).is_absolute() or base is None else Path(base) / value
+        if not path.is_file():
+            raise ValueError(f"mesh file {value!r} not found (looked at {path}); check the path")
+        return str(path.resolve())
+
+
+Container = Annotated[
+    BoxContainer | CylinderContainer | CapsuleContainer | SphereContainer | BottleContainer | MeshContainer,
+    Field(discriminator="type"),
+]
+
+
+class Emitter(_Model):
+    """A nozzle pouring fluid at a volume flow rate and speed over a time window.
+
+    Its particles come from a reserve allocated at the start; each layer, a disc of lattice
+    points of radius √(Q/(π v)), is released when the emitted volume falls behind Q · t.
+    """
+
+    position: Vec3
+    """Centre of the nozzle opening (m)."""
+    direction: Vec3 = (0.0, -1.0, 0.0)
+    flow_rate: PositiveFloat
+    """Q (m³/s)."""
+    speed: PositiveFloat
+    """Exit speed (m/s)."""
+    start_time: Annotated[float, Field(ge=0.0)] = 0.0
+    end_time: PositiveFloat
+
+    @model_validator(mode="after")
+    def _window(self) -> Emitter:
+        if self.end_time <= self.start_time:
+            raise ValueError("end_time must be after start_time")
+        if not any(self.direction):
+            raise ValueError("direction must not be zero")
         return self
 
 
@@ -179,8 +278,9 @@ class Scene(_Model):
     device: Annotated[str, Field(pattern=r"^(auto|cpu|cuda(:[0-9]+)?)$")] = "auto"
     """Warp device: ``auto`` (first GPU if any, else CPU), ``cpu`` or ``cuda:N``."""
     particles: Particles
-    fluid_blocks: Annotated[list[FluidBlock], Field(min_length=1)]
-    container: BoxContainer | None = None
+    fluid_blocks: list[FluidBlock] = []
+    emitters: list[Emitter] = []
+    container: Container | None = None
     physics: Physics = Physics()
     time: Time
     color: Color | None = Color()
@@ -199,17 +299,31 @@ class Scene(_Model):
             )
             if render.color != "position" and not set(needs) & set(fields):
                 raise ValueError(f"output.render.color {render.color!r} needs one of {list(needs)} in output.fields")
-        if self.container is not None:
+        if not self.fluid_blocks and not self.emitters:
+            raise ValueError("the scene has no fluid: add fluid_blocks or emitters")
+        if self.container is not None and self.container.type != "mesh":
             h = self.particles.support_radius
-            size = [hi - lo for lo, hi in zip(self.container.min, self.container.max)]
-            if min(size) < h:
-                raise ValueError(f"container is smaller than the support radius {h:g} m on some axis")
+            if inner_width(self.container) < h:
+                raise ValueError(f"container is narrower than the support radius {h:g} m somewhere")
         return self
 
     def digest(self) -> str:
         """SHA-256 of the resolved scene, for manifests and batch ids."""
         text = json.dumps(self.model_dump(mode="json"), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+def inner_width(container) -> float:
+    """The narrowest inside width of an analytic container (m)."""
+    c = container
+    widths = {
+        "box": lambda: min(hi - lo for lo, hi in zip(c.min, c.max)),
+        "cylinder": lambda: min(2 * c.radius, c.height),
+        "capsule": lambda: 2 * c.radius,
+        "sphere": lambda: 2 * c.radius,
+        "bottle": lambda: 2 * c.neck_radius,
+    }
+    return c.scale * widths[c.type]()
 
 
 def _format_error(error: ValidationError, source: str) -> str:
@@ -274,9 +388,10 @@ def read_yaml(path: Path) -> dict:
     return data
 
 
-def scene_from_dict(data: dict, source: str = "<scene>") -> Scene:
+def scene_from_dict(data: dict, source: str = "<scene>", base_dir: Path | None = None) -> Scene:
+    """Validate a scene mapping; relative file paths in it are taken from ``base_dir``."""
     try:
-        return Scene.model_validate(data)
+        return Scene.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:
         raise ConfigError(_format_error(exc, source)) from None
 
@@ -287,7 +402,7 @@ def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
     data = read_yaml(path)
     for text in overrides:
         apply_override(data, *parse_override(text))
-    return scene_from_dict(data, str(path))
+    return scene_from_dict(data, str(path), path.parent)
 
 
 def scene_schema() -> dict:

@@ -19,10 +19,11 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
-from warpsph.color import position_color_kernel, velocity_color_kernel
+from warpsph.color import color_centre, position_color_kernel, velocity_color_kernel
 from warpsph.config import Color, Render, Scene
 from warpsph.errors import ConfigError
 from warpsph.io.atomic import atomic_path
+from warpsph.shapes import ContainerGeometry
 
 GL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri"
 SPLAT_ABOVE = 1_000_000
@@ -79,8 +80,7 @@ def paper_colors(frame: dict[str, np.ndarray], space: str, scene: Scene) -> np.n
         v = wp.array(frame["velocity"], dtype=wp.vec3, device="cpu")
         wp.launch(velocity_color_kernel, n, inputs=(v, color.scale, color.exponent, rgb), device="cpu")
     else:
-        box = scene.container
-        centre = np.add(box.min, box.max) / 2 if box else frame["position"].mean(axis=0)
+        centre = color_centre(scene, frame["position"])
         x = wp.array(frame["position"], dtype=wp.vec3, device="cpu")
         wp.launch(
             position_color_kernel, n, inputs=(x, wp.vec3(*centre), color.scale, color.exponent, rgb), device="cpu"
@@ -99,7 +99,7 @@ def scalar_values(frame: dict[str, np.ndarray], name: str) -> np.ndarray:
 def default_camera(scene: Scene, frame: dict[str, np.ndarray]):
     """Look at the container (or the particles) from the front, a little above and to the side."""
     if scene.container is not None:
-        lo, hi = np.array(scene.container.min), np.array(scene.container.max)
+        lo, hi = ContainerGeometry(scene.container).bounds()
     else:
         lo, hi = frame["position"].min(axis=0), frame["position"].max(axis=0)
     centre = (lo + hi) / 2
@@ -121,11 +121,11 @@ class Renderer:
         self.plotter = pv.Plotter(off_screen=True, window_size=(width, height))
         self.plotter.set_background("#1b1d24")  # dark, so the paper's pale slow particles stand out
         if scene.container is not None:
-            box = scene.container
-            bounds = (box.min[0], box.max[0], box.min[1], box.max[1], box.min[2], box.max[2])
-            cube = pv.Box(bounds=bounds)
-            self.plotter.add_mesh(cube, color="lightsteelblue", opacity=0.06)
-            self.plotter.add_mesh(cube, style="wireframe", color="#9aa3b5", line_width=1.5)
+            vertices, triangles = ContainerGeometry(scene.container).surface()
+            faces = np.hstack([np.full((len(triangles), 1), 3), triangles]).ravel()
+            surface = pv.PolyData(vertices, faces)
+            self.plotter.add_mesh(surface, color="lightsteelblue", opacity=0.08, smooth_shading=True)
+            self.plotter.add_mesh(surface.extract_feature_edges(30), color="#9aa3b5", line_width=1.5)
         self._actor = None
         self._camera_set = False
         self._clim: tuple[float, float] | None = None
@@ -169,7 +169,8 @@ class Renderer:
         width, height = self.options.size
         extent = np.ptp(points, axis=0).max() if len(points) else 1.0
         if self.scene.container is not None:
-            extent = max(np.subtract(self.scene.container.max, self.scene.container.min))
+            lo, hi = ContainerGeometry(self.scene.container).bounds()
+            extent = max(hi - lo)
         return 0.7 * height * self.scene.particles.spacing / max(extent, 1e-9)
 
     def close(self) -> None:

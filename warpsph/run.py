@@ -13,13 +13,14 @@ import yaml
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 import warpsph
-from warpsph.color import position_color_kernel, velocity_color_kernel
+from warpsph.color import color_centre, position_color_kernel, velocity_color_kernel
 from warpsph.config import Scene, frame_count
 from warpsph.errors import ConfigError, OutputError, SimulationDiverged
-from warpsph.geometry import sample_box_walls, sample_fluid_block
+from warpsph.geometry import sample_fluid_block
 from warpsph.io.atomic import atomic_write_bytes, atomic_write_json
 from warpsph.io.frames import NpzSink
 from warpsph.io.writer import FrameWriter, Sink
+from warpsph.shapes import ContainerGeometry
 from warpsph.solvers.wcsph import WCSPHSolver, resolve_device
 
 
@@ -34,11 +35,14 @@ def initial_particles(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
 
 
 def build_solver(scene: Scene, device: str | None = None) -> WCSPHSolver:
+    """Sample the fluid and the container and set up the solver on ``device`` (default the scene's)."""
     positions, velocities = initial_particles(scene)
-    walls = None
+    container = None
     if scene.container is not None:
-        walls = sample_box_walls(scene.container, scene.particles.spacing, scene.particles.support_radius)
-    return WCSPHSolver(scene, positions, velocities, walls, device)
+        container = ContainerGeometry(scene.container)
+        inside = container.distance(positions) < -0.25 * scene.particles.spacing if len(positions) else []
+        positions, velocities = positions[inside], velocities[inside]  # none inside the wall material
+    return WCSPHSolver(scene, positions, velocities, container, device)
 
 
 def frame_fields(solver: WCSPHSolver, scene: Scene) -> dict[str, np.ndarray]:
@@ -83,8 +87,7 @@ def particle_colors(solver: WCSPHSolver, scene: Scene) -> np.ndarray:
     if color.space == "velocity":
         wp.launch(velocity_color_kernel, solver.count, inputs=(solver.v, color.scale, color.exponent, rgb))
     else:
-        box = scene.container
-        centre = (np.add(box.min, box.max) / 2) if box else solver.field("position").mean(axis=0)
+        centre = color_centre(scene, solver.field("position"))
         inputs = (solver.x, wp.vec3(*centre), color.scale, color.exponent, rgb)
         wp.launch(position_color_kernel, solver.count, inputs=inputs)
     return rgb.numpy()
@@ -170,6 +173,8 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
         phases["writer_threads"] = writer.seconds  # per sink, overlapped with the simulation
         manifest.update(
             status=status,
+            particles=solver.count,
+            particles_emitted=solver.emitted,
             steps=solver.steps,
             simulated_time_s=solver.time,
             wall_time_s=time.perf_counter() - start,

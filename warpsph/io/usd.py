@@ -19,8 +19,8 @@ import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom, Vt
 
 from warpsph.config import Scene
-from warpsph.geometry import box_mesh
 from warpsph.io.atomic import atomic_path
+from warpsph.shapes import ContainerGeometry
 
 PARTICLES = "/World/Fluid"
 CONTAINER = "/World/Container"
@@ -159,13 +159,14 @@ class UsdSink:
             sphere.CreateExtentAttr([Gf.Vec3f(-radius), Gf.Vec3f(radius)])
             fluid.CreatePrototypesRel().SetTargets([sphere.GetPath()])
         if scene.container is not None:
-            box = scene.container
-            pts, counts, idx = box_mesh(box.min, box.max, box.open_top)
+            geometry = ContainerGeometry(scene.container)
+            vertices, triangles = geometry.surface()
             mesh = UsdGeom.Mesh.Define(stage, CONTAINER)
-            mesh.CreatePointsAttr([Gf.Vec3f(*p) for p in pts])
-            mesh.CreateFaceVertexCountsAttr(counts)
-            mesh.CreateFaceVertexIndicesAttr(idx)
-            mesh.CreateExtentAttr([Gf.Vec3f(*box.min), Gf.Vec3f(*box.max)])
+            mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(vertices.astype(np.float32)))
+            mesh.CreateFaceVertexCountsAttr([3] * len(triangles))
+            mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(triangles.astype(np.int32).ravel()))
+            lo, hi = geometry.bounds()
+            mesh.CreateExtentAttr([Gf.Vec3f(*lo), Gf.Vec3f(*hi)])
             mesh.CreateDoubleSidedAttr(True)
             mesh.CreateDisplayOpacityAttr([0.2])
         lo, hi = self._extent()
@@ -177,7 +178,7 @@ class UsdSink:
     def _extent(self):
         """Bounds (m) that hold the fluid for the whole run: the container, else the initial blocks ± 1 m."""
         if self.scene.container is not None:
-            return self.scene.container.min, self.scene.container.max
+            return ContainerGeometry(self.scene.container).bounds()
         lo = np.min([b.min for b in self.scene.fluid_blocks], axis=0) - 1.0
         hi = np.max([b.max for b in self.scene.fluid_blocks], axis=0) + 1.0
         return tuple(lo), tuple(hi)

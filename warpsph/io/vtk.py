@@ -18,8 +18,8 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from warpsph.config import Scene
-from warpsph.geometry import box_mesh
 from warpsph.io.atomic import atomic_path, atomic_write_bytes
+from warpsph.shapes import ContainerGeometry
 
 
 def _write_vtu(path: Path, points: np.ndarray, cells: list, point_data: dict[str, np.ndarray]) -> None:
@@ -56,10 +56,8 @@ class VtuSink:
         self._finished: dict[int, tuple[float, str]] = {}
         self._lock = threading.Lock()
         if scene.container is not None:
-            box = scene.container
-            points, counts, indices = box_mesh(box.min, box.max, box.open_top)
-            quads = np.asarray(indices).reshape(len(counts), 4)
-            _write_vtu(run_dir / "container.vtu", points, [("quad", quads)], {})
+            vertices, triangles = ContainerGeometry(scene.container).surface()
+            _write_vtu(run_dir / "container.vtu", vertices, [("triangle", triangles)], {})
 
     def write(self, index: int, time: float, fields: dict[str, np.ndarray]) -> None:
         self._raise_failed()

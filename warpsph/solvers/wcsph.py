@@ -22,7 +22,9 @@ from warpsph.forces.boundary_adami2012 import wall_pressure_term
 from warpsph.forces.pressure import linear_pressure, pressure_acceleration, tait_pressure
 from warpsph.forces.surface_tension_akinci2013 import surface_normal_term, surface_tension_acceleration
 from warpsph.forces.viscosity_mueller2003 import viscosity_acceleration
+from warpsph.geometry import nozzle_layer
 from warpsph.kernels import PI, lattice_gradient_moment, lattice_poly6_sum, spiky_gradient, viscosity_laplacian
+from warpsph.shapes import ContainerGeometry, Shape, container_distance, in_wall, outward_normal
 from warpsph.timestep import MAX_ACCEL2, MAX_SPEED2, TimeStepLimits, choose_time_step
 
 HASH_GRID_DIM = 128
@@ -268,26 +270,22 @@ def acceleration_kernel(terms: Terms) -> wp.Kernel:
 
 
 @wp.func
-def keep_inside_box(x: wp.vec3, v: wp.vec3, lo: wp.vec3, hi: wp.vec3):
-    """Project a particle that crossed a wall face back onto it and drop its velocity into the wall.
-
-    A safety net for the rare free-surface particle at a wall, whose clamped zero pressure gets no
-    push from the boundary particles; returns (x, v) as a 6-vector (m, m/s).
+def keep_inside(shape: Shape, x: wp.vec3, v: wp.vec3, thickness: float):
+    """Move a particle that entered the wall material back to the wall's surface, and drop its
+    velocity into the wall. A safety net for the rare free-surface particle at a wall, whose
+    clamped zero pressure gets no push from the boundary particles; returns (x, v) (m, m/s).
     """
     xo = x
     vo = v
-    for k in range(3):
-        if xo[k] < lo[k]:
-            xo[k] = lo[k]
-            vo[k] = wp.max(vo[k], 0.0)
-        if xo[k] > hi[k]:
-            xo[k] = hi[k]
-            vo[k] = wp.min(vo[k], 0.0)
+    if in_wall(shape, x, thickness):
+        n = outward_normal(shape, x, 0.05 * thickness)
+        xo = x - (container_distance(shape, x) + 1.0e-4 * thickness) * n
+        vo = v - wp.max(wp.dot(v, n), 0.0) * n
     return wp.spatial_vector(xo, vo)
 
 
 @functools.cache
-def integrate_kernel(box: bool) -> wp.Kernel:
+def integrate_kernel(walls: bool) -> wp.Kernel:
     """Semi-implicit Euler: v ← v + a Δt, then x ← x + v Δt, with Δt = clock[1] (s)."""
 
     @wp.kernel(enable_backward=False, module="unique")
@@ -296,16 +294,16 @@ def integrate_kernel(box: bool) -> wp.Kernel:
         v: wp.array(dtype=wp.vec3),
         accel: wp.array(dtype=wp.vec3),
         clock: wp.array(dtype=wp.float64),
-        box_lo: wp.vec3,
-        box_hi: wp.vec3,
+        shape: Shape,
+        wall_thickness: float,
         stats: wp.array(dtype=float),
     ):
         i = wp.tid()
         dt = float(clock[1])
         vi = v[i] + accel[i] * dt
         xi = x[i] + vi * dt
-        if wp.static(box):
-            xv = keep_inside_box(xi, vi, box_lo, box_hi)
+        if wp.static(walls):
+            xv = keep_inside(shape, xi, vi, wall_thickness)
             xi = wp.spatial_top(xv)
             vi = wp.spatial_bottom(xv)
         v[i] = vi
@@ -374,45 +372,80 @@ def make_params(scene: Scene) -> SphParams:
     return params
 
 
+@dataclass
+class EmitterSchedule:
+    """When an emitter releases its next layer, and the layer it releases (host side)."""
+
+    layer: np.ndarray  # (n, 3) positions of one layer (m)
+    velocity: np.ndarray  # (3,) m/s
+    interval: float  # s between layers: the layer's lattice volume / Q
+    next_time: float  # s
+    end_time: float  # s
+
+    @classmethod
+    def from_emitter(cls, emitter, spacing: float) -> EmitterSchedule:
+        layer = nozzle_layer(emitter, spacing)
+        direction = np.asarray(emitter.direction, float) / np.linalg.norm(emitter.direction)
+        interval = len(layer) * spacing**3 / emitter.flow_rate
+        return cls(layer, emitter.speed * direction, interval, emitter.start_time, emitter.end_time)
+
+    @property
+    def reserve(self) -> int:
+        """Particles this emitter can release in its window."""
+        return len(self.layer) * (math.ceil((self.end_time - self.next_time) / self.interval) + 1)
+
+
 class WCSPHSolver:
-    """State and step of one WCSPH simulation on one Warp device."""
+    """State and step of one WCSPH simulation on one Warp device.
+
+    Arrays hold ``capacity`` particles: the fluid blocks' plus a reserve that emitters fill
+    without reallocating; the first ``count`` are active, and every kernel runs over those.
+    """
 
     def __init__(
         self,
         scene: Scene,
         positions: np.ndarray,
         velocities: np.ndarray,
-        boundary_positions: np.ndarray | None = None,
+        container: ContainerGeometry | None = None,
         device: str | None = None,
     ):
         self.scene = scene
         self.device = wp.get_device(resolve_device(device or scene.device))
         self.terms = Terms.from_scene(scene)
         self.params = make_params(scene)
+        spacing, h = scene.particles.spacing, scene.particles.support_radius
+        self.emitters = [EmitterSchedule.from_emitter(e, spacing) for e in scene.emitters]
         self.count = len(positions)
-        h = scene.particles.support_radius
+        self.capacity = self.count + sum(e.reserve for e in self.emitters)
+        pad = np.zeros((self.capacity - self.count, 3))
         with wp.ScopedDevice(self.device):
-            self.x = wp.array(positions, dtype=wp.vec3)
-            self.v = wp.array(velocities, dtype=wp.vec3)
-            self.ids = wp.array(np.arange(self.count), dtype=wp.int32)
-            self._spare = (wp.empty_like(self.x), wp.empty_like(self.v), wp.empty(self.count), wp.empty_like(self.ids))
-            self.accel = wp.zeros(self.count, dtype=wp.vec3)
+            self.x = wp.array(np.concatenate([positions, pad]), dtype=wp.vec3)
+            self.v = wp.array(np.concatenate([velocities, pad]), dtype=wp.vec3)
+            self.ids = wp.array(np.arange(self.capacity), dtype=wp.int32)
+            self.accel = wp.zeros(self.capacity, dtype=wp.vec3)
             # Start at rest density: the continuity equation then keeps free-surface particles
             # from being under-dense (a summation density would make them so).
-            self.density = wp.full(self.count, self.params.rest_density, dtype=float)
-            self.pressure = wp.zeros(self.count, dtype=float)
-            self.normal = wp.zeros(self.count, dtype=wp.vec3) if self.terms.surface_tension else None
+            self.density = wp.full(self.capacity, self.params.rest_density, dtype=float)
+            self.pressure = wp.zeros(self.capacity, dtype=float)
+            self._spare = tuple(wp.empty_like(a) for a in (self.x, self.v, self.density, self.ids))
+            self.normal = wp.zeros(self.capacity, dtype=wp.vec3) if self.terms.surface_tension else None
             speed2 = float((velocities**2).sum(axis=1).max()) if self.count else 0.0
+            speed2 = max([speed2] + [float(e.velocity @ e.velocity) for e in self.emitters])
             self.stats = wp.array([speed2, 0.0], dtype=float)
             self.clock = wp.zeros(2, dtype=wp.float64)
             self.grid = wp.HashGrid(HASH_GRID_DIM, HASH_GRID_DIM, HASH_GRID_DIM)
             self.boundary_x = self.boundary_psi = self.boundary_pressure = None
             self.boundary_grid_id = 0
+            self.shape = Shape()
+            self.wall_thickness = math.ceil(h / spacing) * spacing
             if self.terms.boundary:
-                self.boundary_x = wp.array(boundary_positions, dtype=wp.vec3)
+                walls = container.sample_walls(spacing, h)
+                self.shape = container.shape(self.device)
+                self.boundary_x = wp.array(walls, dtype=wp.vec3)
                 # Ψ_b = ρ0/δ_b over the continued lattice = the fluid particle mass (Akinci 2012 eq. 5).
-                self.boundary_psi = wp.full(len(boundary_positions), self.params.mass, dtype=float)
-                self.boundary_pressure = wp.zeros(len(boundary_positions), dtype=float)
+                self.boundary_psi = wp.full(len(walls), self.params.mass, dtype=float)
+                self.boundary_pressure = wp.zeros(len(walls), dtype=float)
                 self.boundary_grid = wp.HashGrid(HASH_GRID_DIM, HASH_GRID_DIM, HASH_GRID_DIM)
                 self.boundary_grid.build(self.boundary_x, h)
                 self.boundary_grid_id = self.boundary_grid.id
@@ -420,13 +453,10 @@ class WCSPHSolver:
         self._continuity = continuity_kernel(self.terms)
         self._accelerations = acceleration_kernel(self.terms)
         self._integrate = integrate_kernel(self.terms.boundary)
-        box = scene.container
-        self._box_lo = wp.vec3(*box.min) if box else wp.vec3(0.0)
-        self._box_hi = wp.vec3(*box.max) if box else wp.vec3(0.0)
-        if box is not None and box.open_top:
-            self._box_hi[1] = 1.0e30
         self._boundary = (self.boundary_grid_id, self.boundary_x, self.boundary_psi, self.params)
         self.steps = 0
+        self.emitted = 0
+        self.next_id = self.count
         self._last_dt = self.limits.max_dt
 
     @property
@@ -434,11 +464,14 @@ class WCSPHSolver:
         """Simulated time (s); reading it synchronises with the device."""
         return float(self.clock.numpy()[0])
 
+    def _active(self, array: wp.array) -> wp.array:
+        return array[: self.count]
+
     def substep(self, frame_end: float) -> None:
         """One WCSPH step, its Δt limited so that the clock does not pass ``frame_end`` (s)."""
         n, h = self.count, self.params.support_radius
         with wp.ScopedDevice(self.device):
-            self.grid.build(self.x, h)
+            self.grid.build(self._active(self.x), h)
             if self.steps % SORT_EVERY == 0:
                 self._sort_by_cell()
             wp.launch(
@@ -479,7 +512,7 @@ class WCSPHSolver:
             wp.launch(
                 self._integrate,
                 n,
-                inputs=(self.x, self.v, self.accel, self.clock, self._box_lo, self._box_hi),
+                inputs=(self.x, self.v, self.accel, self.clock, self.shape, self.wall_thickness),
                 outputs=(self.stats,),
             )
         self.steps += 1
@@ -489,27 +522,56 @@ class WCSPHSolver:
         state = (self.x, self.v, self.density, self.ids)
         wp.launch(sort_by_cell, self.count, inputs=(self.grid.id, *state), outputs=self._spare)
         (self.x, self.v, self.density, self.ids), self._spare = self._spare, state
-        self.grid.build(self.x, self.params.support_radius)
+        self.grid.build(self._active(self.x), self.params.support_radius)
+
+    def _emit(self, t: float) -> None:
+        """Release every emitter layer due by time ``t`` (s) into the reserve."""
+        for e in self.emitters:
+            while e.next_time <= t + 1e-12 and e.next_time < e.end_time:
+                k = len(e.layer)
+                if self.count + k > self.capacity:
+                    return
+                start = self.count
+                with wp.ScopedDevice(self.device):
+                    for array, values in (
+                        (self.x, e.layer),
+                        (self.v, np.tile(e.velocity, (k, 1))),
+                        (self.density, np.full(k, self.params.rest_density)),
+                        (self.ids, np.arange(self.next_id, self.next_id + k)),
+                    ):
+                        src = wp.array(values, dtype=array.dtype)
+                        wp.copy(array, src, dest_offset=start, count=k)
+                    self.stats.assign(np.maximum(self.stats.numpy(), [float(e.velocity @ e.velocity), 0.0]))
+                self.count += k
+                self.next_id += k
+                self.emitted += k
+                e.next_time += e.interval
+
+    def _next_emission(self) -> float:
+        return min((e.next_time for e in self.emitters if e.next_time < e.end_time), default=math.inf)
 
     def advance_to(self, frame_end: float) -> None:
-        """Substep until the simulated clock reaches ``frame_end`` (s), syncing once per chunk."""
-        if self.count == 0:
-            self.clock.fill_(frame_end)
-            return
+        """Substep until the simulated clock reaches ``frame_end`` (s), syncing once per chunk;
+        emitters release their layers at their exact times on the way."""
         while True:
             t, dt = self.clock.numpy()
             if dt > 0.0:
                 self._last_dt = float(dt)
-            remaining = frame_end - t
-            if remaining <= 1e-12 * max(1.0, frame_end):
+            self._emit(t)
+            target = min(frame_end, self._next_emission())
+            remaining = target - t
+            if frame_end - t <= 1e-12 * max(1.0, frame_end):
                 return
+            if self.count == 0:  # nothing to simulate until the first layer appears
+                self.clock.assign(np.array([target, 0.0]))
+                continue
             for _ in range(min(MAX_CHUNK, max(1, math.floor(remaining / self._last_dt)))):
-                self.substep(frame_end)
+                self.substep(target)
 
     def field(self, name: str) -> np.ndarray:
-        """A per-particle field as a host array: position, velocity, density, pressure, acceleration, id.
-
-        Particles are reordered by grid cell every few substeps; ``id`` says which particle each row is.
+        """A per-particle field of the active particles as a host array: position, velocity,
+        density, pressure, acceleration, id. Particles are reordered by grid cell every few
+        substeps; ``id`` says which particle each row is.
         """
         arrays = {
             "id": self.ids,
@@ -519,4 +581,4 @@ class WCSPHSolver:
             "pressure": self.pressure,
             "acceleration": self.accel,
         }
-        return arrays[name].numpy()
+        return self._active(arrays[name]).numpy()
