@@ -14,6 +14,7 @@ container:
 physics:
   rest_density: 1000.0
   eos: {type: tait, speed_of_sound: 15.0, gamma: 7.0}   # ≈ 14 √(g H)
+  density: continuity    # no free-surface deficiency: p = 0 exactly at the surface
   artificial_viscosity: 0.1
   gravity: [0.0, -9.81, 0.0]
   gravity_ramp_time: 0.5

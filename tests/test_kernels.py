@@ -5,14 +5,16 @@ import math
 import numpy as np
 import warp as wp
 
+from warpsph.config import scene_from_dict
 from warpsph.kernels import (
     cohesion_spline,
-    lattice_poly6_sum,
     poly6,
     poly6_gradient,
+    spiky,
     spiky_gradient,
     viscosity_laplacian,
 )
+from warpsph.run import build_solver
 
 H = 0.02  # support radius (m)
 
@@ -22,6 +24,7 @@ def _evaluate(
     r_ij: wp.array(dtype=wp.vec3),
     h: float,
     w: wp.array(dtype=float),
+    w_spiky: wp.array(dtype=float),
     grad_spiky: wp.array(dtype=wp.vec3),
     grad_poly6: wp.array(dtype=wp.vec3),
     laplacian: wp.array(dtype=float),
@@ -31,6 +34,7 @@ def _evaluate(
     d = r_ij[i]
     r = wp.length(d)
     w[i] = poly6(wp.dot(d, d), h)
+    w_spiky[i] = spiky(r, h)
     grad_spiky[i] = spiky_gradient(d, r, h)
     grad_poly6[i] = poly6_gradient(d, wp.dot(d, d), h)
     laplacian[i] = viscosity_laplacian(r, h)
@@ -41,6 +45,7 @@ def evaluate(points: np.ndarray, h: float = H) -> dict[str, np.ndarray]:
     n = len(points)
     out = {
         "w": wp.zeros(n, dtype=float),
+        "w_spiky": wp.zeros(n, dtype=float),
         "grad_spiky": wp.zeros(n, dtype=wp.vec3),
         "grad_poly6": wp.zeros(n, dtype=wp.vec3),
         "laplacian": wp.zeros(n, dtype=float),
@@ -50,13 +55,14 @@ def evaluate(points: np.ndarray, h: float = H) -> dict[str, np.ndarray]:
     return {k: v.numpy().astype(np.float64) for k, v in out.items()}
 
 
-def test_poly6_integrates_to_one_by_quadrature():
+def test_poly6_and_spiky_integrate_to_one_by_quadrature():
     n = 120
     g = (np.arange(n) + 0.5) / n * 2 * H - H
     cell = (2 * H / n) ** 3
     pts = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
-    integral = evaluate(pts)["w"].sum() * cell
-    assert abs(integral - 1.0) < 2e-3
+    values = evaluate(pts)
+    assert abs(values["w"].sum() * cell - 1.0) < 2e-3
+    assert abs(values["w_spiky"].sum() * cell - 1.0) < 5e-3
 
 
 def radial_points(r: np.ndarray) -> np.ndarray:
@@ -117,6 +123,21 @@ def test_cohesion_spline_is_continuous_and_compact():
     np.testing.assert_allclose(evaluate(radial_points(np.array([0.75 * H])))["cohesion"], [expected], rtol=1e-4)
 
 
-def test_lattice_sum_is_close_to_the_continuum_density():
-    spacing = H / 2
-    assert abs(lattice_poly6_sum(spacing, H) * spacing**3 - 1.0) < 0.02
+def test_a_full_lattice_against_walls_is_at_rest_density_with_no_force():
+    # A closed box filled with fluid on the lattice: with the calibrated mass and the wall shell,
+    # every particle, those touching walls and corners included, is at ρ0 and feels no force.
+    scene = scene_from_dict(
+        {
+            "name": "lattice",
+            "device": "cpu",
+            "particles": {"spacing": 0.01},
+            "fluid_blocks": [{"min": [0, 0, 0], "max": [0.08, 0.06, 0.05]}],
+            "container": {"type": "box", "min": [0, 0, 0], "max": [0.08, 0.06, 0.05]},
+            "physics": {"gravity": [0, 0, 0]},
+            "time": {"end_time": 1.0},
+        }
+    )
+    solver = build_solver(scene)
+    solver.substep(1.0)
+    np.testing.assert_allclose(solver.field("density"), 1000.0, rtol=1e-5)
+    assert np.abs(solver.field("acceleration")).max() < 0.05  # float32 round-off: < 0.5 % of g

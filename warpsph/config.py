@@ -194,6 +194,9 @@ class Physics(_Model):
     gravity: Vec3 = (0.0, -9.81, 0.0)
     gravity_ramp_time: Annotated[float, Field(ge=0.0)] = 0.0
     """Switch gravity on smoothly over this time (s), as Adami et al. 2012 do for a tank at rest."""
+    density: Literal["summation", "continuity"] = "summation"
+    """Density by kernel summation (no drift; splashes and jets stay right) or by the continuity
+    equation (keeps free-surface particles at ρ0; drifts in jets and sprays)."""
     clamp_negative_pressure: bool = True
     """Set p = max(p, 0): free-surface particles lack neighbours and would otherwise attract."""
 

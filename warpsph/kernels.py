@@ -36,6 +36,15 @@ def poly6_gradient(r_ij: wp.vec3, r2: float, h: float):
 
 
 @wp.func
+def spiky(r: float, h: float):
+    """Müller 2003 eq. 21: W = 15/(π h⁶)(h − r)³ for r ≤ h; peaked, so its gradient stays repulsive."""
+    if r >= h:
+        return 0.0
+    d = h - r
+    return 15.0 / (PI * wp.pow(h, 6.0)) * d * d * d
+
+
+@wp.func
 def spiky_gradient(r_ij: wp.vec3, r: float, h: float):
     """∇ of Müller 2003 eq. 21 (spiky, W = 15/(π h⁶)(h − r)³): −45/(π h⁶)(h − r)² r_ij/r.
 
@@ -66,34 +75,37 @@ def cohesion_spline(r: float, h: float):
     return 32.0 / (PI * wp.pow(h, 9.0)) * c
 
 
-def lattice_poly6_sum(spacing: float, support_radius: float) -> float:
-    """Σ_j W_poly6(x_i − x_j) (1/m³) over a full cubic lattice of the given spacing, i included.
-
-    A particle of mass ρ0 / this sum has exactly the rest density on the lattice: the initial state
-    is then at rest instead of starting ~1 % off (the lattice sum differs from 1/Δx³ for h = 2Δx).
-    """
-    n = math.ceil(support_radius / spacing)
-    g = np.arange(-n, n + 1) * spacing
-    x, y, z = np.meshgrid(g, g, g, indexing="ij")
-    d = np.clip(support_radius**2 - (x * x + y * y + z * z), 0.0, None)
-    return float(315.0 / (64.0 * math.pi * support_radius**9) * (d**3).sum())
-
-
-def lattice_gradient_moment(spacing: float, support_radius: float) -> float:
-    """Σ_j V_j (y_j − y_i) ∂W_spiky(x_i − x_j)/∂y_i over a full cubic lattice (V_j = 1/Σ W_poly6).
-
-    A consistent gradient operator, ∇f_i ≈ Σ_j V_j (f_j − f_i) ∇W_ij, has this moment 1 (Bonet &
-    Lok 1999, eq. 16: it must reproduce ∇y = e_y); for h = 2Δx it is
-    0.947, so an uncorrected SPH pressure gradient would need a pressure 5.6 % above ρ g depth to
-    hold a tank at rest. Dividing the spiky gradient by it is Bonet & Lok's correction evaluated
-    once, for the lattice the particles start on.
-    """
+def _lattice(spacing: float, support_radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets (n, 3) and distances of a cubic lattice's points within the support, centre included."""
     n = math.ceil(support_radius / spacing)
     g = np.arange(-n, n + 1) * spacing
     offsets = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
     r = np.linalg.norm(offsets, axis=1)
-    near = (r > 0) & (r < support_radius)
-    # ∂_y W(x_i − x_j) with x_i = 0: −45/(π h⁶)(h − r)² (−y_j)/r
-    dwdy = -45.0 / (math.pi * support_radius**6) * (support_radius - r[near]) ** 2 * (-offsets[near, 1]) / r[near]
-    volume = 1.0 / lattice_poly6_sum(spacing, support_radius)
-    return float((volume * offsets[near, 1] * dwdy).sum())
+    return offsets[r < support_radius], r[r < support_radius]
+
+
+def lattice_spiky_sum(spacing: float, support_radius: float) -> float:
+    """Σ_j W_spiky(x_i − x_j) (1/m³) over a full cubic lattice of the given spacing, i included.
+
+    A particle of mass ρ0 / this sum has exactly the rest density on the lattice, so the initial
+    state is at rest rather than a few per cent off (the sum is not 1/Δx³ for h = 2Δx).
+    """
+    _, r = _lattice(spacing, support_radius)
+    return float((15.0 / (math.pi * support_radius**6) * (support_radius - r) ** 3).sum())
+
+
+def lattice_gradient_moment(spacing: float, support_radius: float) -> float:
+    """Σ_j V_j (y_j − y_i) ∂W_spiky(x_i − x_j)/∂y_i over a full cubic lattice, V_j = 1/Σ W_spiky.
+
+    A consistent gradient operator, ∇f_i ≈ Σ_j V_j (f_j − f_i) ∇W_ij, has this moment 1 (Bonet &
+    Lok 1999, eq. 16: it must reproduce ∇y = e_y); for h = 2Δx it is below 1, so an uncorrected
+    SPH pressure gradient would need a pressure several per cent above ρ g depth to hold a tank at
+    rest. Dividing the spiky gradient by it is Bonet & Lok's correction evaluated once, for the
+    lattice the particles start on.
+    """
+    offsets, r = _lattice(spacing, support_radius)
+    near = r > 0
+    y, r = offsets[near, 1], r[near]
+    # ∂_y W(x_i − x_j) with x_i = 0, x_j = offset: −45/(π h⁶)(h − r)² (−y_j)/r
+    dwdy = -45.0 / (math.pi * support_radius**6) * (support_radius - r) ** 2 * (-y) / r
+    return float((y * dwdy).sum() / lattice_spiky_sum(spacing, support_radius))

@@ -141,7 +141,9 @@ class Renderer:
             self.plotter.remove_actor(self._actor)
             for title in list(self.plotter.scalar_bars.keys()):
                 self.plotter.remove_scalar_bar(title)
-        if opts.color in SCALAR_MAPS:
+        if len(points) == 0:  # before an emitter starts: only the container
+            self._actor = None
+        elif opts.color in SCALAR_MAPS:
             cloud[opts.color] = values = scalar_values(frame, opts.color)
             if self._clim is None:  # one range for the whole movie, so colours do not flicker
                 self._clim = (float(values.min()), float(values.max()) or 1.0)
@@ -158,6 +160,7 @@ class Renderer:
             cam = opts.camera
             if cam is None:
                 self.plotter.camera_position = default_camera(self.scene, frame)
+                self.plotter.reset_camera()  # keep the direction, fit the container in view
             else:
                 self.plotter.camera_position = [cam.position, cam.focal_point, cam.up]
                 self.plotter.camera.view_angle = cam.view_angle

@@ -25,8 +25,10 @@ from warpsph.shapes import ContainerGeometry
 def _write_vtu(path: Path, points: np.ndarray, cells: list, point_data: dict[str, np.ndarray]) -> None:
     import meshio
 
+    # meshio cannot read back a compressed array of length 0 (a frame before an emitter starts)
+    compression = "zlib" if len(points) else None
     with atomic_path(path) as tmp:
-        meshio.write(tmp, meshio.Mesh(points, cells, point_data=point_data), binary=True, compression="zlib")
+        meshio.write(tmp, meshio.Mesh(points, cells, point_data=point_data), binary=True, compression=compression)
 
 
 def pvd_text(entries: list[tuple[float, str]]) -> str:

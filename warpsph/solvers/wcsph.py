@@ -23,7 +23,7 @@ from warpsph.forces.pressure import linear_pressure, pressure_acceleration, tait
 from warpsph.forces.surface_tension_akinci2013 import surface_normal_term, surface_tension_acceleration
 from warpsph.forces.viscosity_mueller2003 import viscosity_acceleration
 from warpsph.geometry import nozzle_layer
-from warpsph.kernels import PI, lattice_gradient_moment, lattice_poly6_sum, spiky_gradient, viscosity_laplacian
+from warpsph.kernels import PI, lattice_gradient_moment, lattice_spiky_sum, spiky, spiky_gradient, viscosity_laplacian
 from warpsph.shapes import ContainerGeometry, Shape, container_distance, in_wall, outward_normal
 from warpsph.timestep import MAX_ACCEL2, MAX_SPEED2, TimeStepLimits, choose_time_step
 
@@ -60,6 +60,7 @@ class Terms:
     surface_tension: bool
     surface_only: bool
     boundary: bool
+    summation: bool
 
     @classmethod
     def from_scene(cls, scene: Scene) -> Terms:
@@ -73,6 +74,7 @@ class Terms:
             surface_tension=st is not None and st.coefficient > 0.0,
             surface_only=st is not None and st.surface_only,
             boundary=scene.container is not None,
+            summation=phys.density == "summation",
         )
 
 
@@ -99,19 +101,19 @@ def extrapolate_wall_pressure(
 
 
 @functools.cache
-def continuity_kernel(terms: Terms) -> wp.Kernel:
-    """ρ_i ← ρ_i + Δt Σ_j m (v_i − v_j)·∇W_ij + Δt Σ_b Ψ_b v_i·∇W_ib, then p_i from the EOS.
+def density_kernel(terms: Terms) -> wp.Kernel:
+    """ρ_i of every fluid particle, then p_i from the EOS (Pa).
 
-    The continuity equation (Monaghan 1992, eq. 2.15; walls at rest) with the spiky gradient that
-    the pressure force uses, so pressure work and density change are consistent: a poly6 summation
-    density paired with a spiky pressure gradient creates energy and blows up a tank at rest within
-    a fraction of a second. Δt = clock[1] is the step that just moved the particles with the
-    velocities used here, which keeps the (ρ, v) update symplectic.
+    ``summation``: ρ_i = Σ_j m W_ij + Σ_b Ψ_b W_ib (Müller 2003 eq. 3; Akinci 2012 eq. 6) with the
+    spiky kernel, whose gradient the pressure force uses: the pair is energy-consistent. (Poly6
+    density with a spiky pressure gradient is not, and blew a tank at rest apart within 0.2 s.)
+    ``continuity``: ρ_i ← ρ_i + Δt [Σ_j m (v_i − v_j)·∇W_ij + Σ_b Ψ_b v_i·∇W_ib] (Monaghan 1992,
+    eq. 2.15), Δt = clock[1] being the step that just moved the particles with these velocities.
     """
-    tait, clamp, boundary = terms.tait, terms.clamp_negative_pressure, terms.boundary
+    tait, clamp, boundary, summation = terms.tait, terms.clamp_negative_pressure, terms.boundary, terms.summation
 
     @wp.kernel(enable_backward=False, module="unique")
-    def continuity_and_pressure(
+    def density_and_pressure(
         grid: wp.uint64,
         x: wp.array(dtype=wp.vec3),
         v: wp.array(dtype=wp.vec3),
@@ -127,15 +129,22 @@ def continuity_kernel(terms: Terms) -> wp.Kernel:
         xi = x[i]
         vi = v[i]
         h = params.support_radius
-        rate = float(0.0)
+        rho = float(0.0)
         for j in wp.hash_grid_query(grid, xi, h):
             d = xi - x[j]
-            rate += params.mass * wp.dot(vi - v[j], params.gradient_scale * spiky_gradient(d, wp.length(d), h))
+            if wp.static(summation):
+                rho += params.mass * spiky(wp.length(d), h)
+            else:
+                rho += params.mass * wp.dot(vi - v[j], params.gradient_scale * spiky_gradient(d, wp.length(d), h))
         if wp.static(boundary):
             for b in wp.hash_grid_query(boundary_grid, xi, h):
                 d = xi - boundary_x[b]
-                rate += boundary_psi[b] * wp.dot(vi, params.gradient_scale * spiky_gradient(d, wp.length(d), h))
-        rho = density[i] + rate * float(clock[1])
+                if wp.static(summation):
+                    rho += boundary_psi[b] * spiky(wp.length(d), h)
+                else:
+                    rho += boundary_psi[b] * wp.dot(vi, params.gradient_scale * spiky_gradient(d, wp.length(d), h))
+        if wp.static(not summation):
+            rho = density[i] + rho * float(clock[1])
         if wp.static(tait):
             p = tait_pressure(rho, params.rest_density, params.eos_stiffness, params.eos_gamma)
         else:
@@ -145,7 +154,7 @@ def continuity_kernel(terms: Terms) -> wp.Kernel:
         density[i] = rho
         pressure[i] = p
 
-    return continuity_and_pressure
+    return density_and_pressure
 
 
 @wp.kernel(enable_backward=False)
@@ -351,7 +360,7 @@ def make_params(scene: Scene) -> SphParams:
     phys, spacing = scene.physics, scene.particles.spacing
     h = scene.particles.support_radius
     params = SphParams()
-    params.mass = phys.rest_density / lattice_poly6_sum(spacing, h)
+    params.mass = phys.rest_density / lattice_spiky_sum(spacing, h)
     params.support_radius = h
     params.gradient_scale = 1.0 / lattice_gradient_moment(spacing, h)
     params.rest_density = phys.rest_density
@@ -450,7 +459,7 @@ class WCSPHSolver:
                 self.boundary_grid.build(self.boundary_x, h)
                 self.boundary_grid_id = self.boundary_grid.id
         self.limits = TimeStepLimits.from_scene(scene, sound_speed(scene))
-        self._continuity = continuity_kernel(self.terms)
+        self._density = density_kernel(self.terms)
         self._accelerations = acceleration_kernel(self.terms)
         self._integrate = integrate_kernel(self.terms.boundary)
         self._boundary = (self.boundary_grid_id, self.boundary_x, self.boundary_psi, self.params)
@@ -475,7 +484,7 @@ class WCSPHSolver:
             if self.steps % SORT_EVERY == 0:
                 self._sort_by_cell()
             wp.launch(
-                self._continuity,
+                self._density,
                 n,
                 inputs=(self.grid.id, self.x, self.v, *self._boundary, self.clock),
                 outputs=(self.density, self.pressure),
