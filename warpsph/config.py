@@ -121,6 +121,9 @@ class MeshContainer(Placement):
         path = Path(value) if Path(value).is_absolute() or base is None else Path(base) / value
         if not path.is_file():
             raise ValueError(f"mesh file {value!r} not found (looked at {path}); check the path")
+        from warpsph.meshes import read_mesh
+
+        read_mesh(str(path.resolve()))  # a bad file is reported now, before anything runs
         return str(path.resolve())
 
 
@@ -399,10 +402,31 @@ def scene_from_dict(data: dict, source: str = "<scene>", base_dir: Path | None =
         raise ConfigError(_format_error(exc, source)) from None
 
 
+def deep_merge(base: dict, changes: dict) -> dict:
+    """``base`` with ``changes`` applied: mappings merge key by key, anything else replaces."""
+    merged = dict(base)
+    for key, value in changes.items():
+        merged[key] = deep_merge(merged[key], value) if isinstance(value, dict) and isinstance(
+            merged.get(key), dict) else value  # fmt: skip
+    return merged
+
+
+def read_scene_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
+    """A scene mapping; ``extends: other.yaml`` (relative to this file) starts from another scene."""
+    data = read_yaml(path)
+    base = data.pop("extends", None)
+    if base is None:
+        return data
+    base_path = (path.parent / str(base)).resolve()
+    if base_path in seen:
+        raise ConfigError(f"{path}: extends: {base} extends itself")
+    return deep_merge(read_scene_yaml(base_path, (*seen, base_path)), data)
+
+
 def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
     """Read, override and validate a scene file. Raises :class:`ConfigError` with one line."""
     path = Path(path)
-    data = read_yaml(path)
+    data = read_scene_yaml(path)
     for text in overrides:
         apply_override(data, *parse_override(text))
     return scene_from_dict(data, str(path), path.parent)

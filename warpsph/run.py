@@ -15,13 +15,14 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 import warpsph
 from warpsph.color import color_centre, position_color_kernel, velocity_color_kernel
 from warpsph.config import Scene, frame_count
+from warpsph.device import resolve_device
 from warpsph.errors import ConfigError, OutputError, SimulationDiverged
 from warpsph.geometry import sample_fluid_block
 from warpsph.io.atomic import atomic_write_bytes, atomic_write_json
 from warpsph.io.frames import NpzSink
 from warpsph.io.writer import FrameWriter, Sink
 from warpsph.shapes import ContainerGeometry
-from warpsph.solvers.wcsph import WCSPHSolver, resolve_device
+from warpsph.solvers.wcsph import WCSPHSolver
 
 
 def initial_particles(scene: Scene) -> tuple[np.ndarray, np.ndarray]:

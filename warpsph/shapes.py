@@ -16,7 +16,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.config import Container
-from warpsph.errors import ConfigError
+from warpsph.meshes import read_mesh
 
 BOX, REVOLUTION, MESH = 0, 1, 2
 ARC_SEGMENTS = 24  # per quarter circle of spheres and capsules
@@ -83,7 +83,7 @@ def container_distance(shape: Shape, p: wp.vec3):
     elif shape.kind == REVOLUTION:
         d = polygon_distance(wp.vec2(wp.sqrt(q[0] * q[0] + q[2] * q[2]), q[1]), shape.profile)
     else:
-        query = wp.mesh_query_point_sign_normal(shape.mesh, q, shape.max_distance)
+        query = wp.mesh_query_point_sign_winding_number(shape.mesh, q, shape.max_distance)
         if query.result:
             closest = wp.mesh_eval_position(shape.mesh, query.face, query.u, query.v)
             d = query.sign * wp.length(q - closest)
@@ -285,20 +285,6 @@ def revolve(half: list[tuple[float, float]], to_world) -> tuple[np.ndarray, np.n
             a, b = ring * m + k, ring * m + (k + 1) % m
             triangles += [(a, b + m, b), (a, a + m, b + m)]
     return to_world(vertices), np.array(triangles)
-
-
-def read_mesh(path: str) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and triangles of a mesh file, through meshio; bad files are a ConfigError."""
-    import meshio
-
-    try:
-        mesh = meshio.read(path)
-    except Exception as exc:  # meshio raises many kinds for unreadable files
-        raise ConfigError(f"{path}: container.path: cannot read the mesh ({type(exc).__name__}: {exc})") from None
-    triangles = [block.data for block in mesh.cells if block.type == "triangle"]
-    if not triangles:
-        raise ConfigError(f"{path}: container.path: the mesh has no triangles")
-    return np.asarray(mesh.points[:, :3], dtype=float), np.concatenate(triangles).astype(np.int32)
 
 
 def box_mesh(lo, hi, open_top: bool) -> tuple[np.ndarray, list[int], list[int]]:

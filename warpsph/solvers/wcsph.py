@@ -17,6 +17,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.config import Scene
+from warpsph.device import resolve_device
 from warpsph.forces.artificial_viscosity_monaghan1992 import artificial_viscosity_acceleration
 from warpsph.forces.boundary_adami2012 import wall_pressure_term
 from warpsph.forces.pressure import linear_pressure, pressure_acceleration, tait_pressure
@@ -343,13 +344,6 @@ def sort_by_cell(
     ids_sorted[tid] = ids[i]
 
 
-def resolve_device(name: str) -> str:
-    """``auto`` → the first CUDA device if Warp sees one, else ``cpu``."""
-    if name == "auto":
-        return "cuda:0" if wp.is_cuda_available() else "cpu"
-    return name
-
-
 def sound_speed(scene: Scene) -> float:
     """c (m/s) of the scene's EOS: given for Tait, √k for the linear EOS."""
     eos = scene.physics.eos
@@ -396,7 +390,9 @@ class EmitterSchedule:
         layer = nozzle_layer(emitter, spacing)
         direction = np.asarray(emitter.direction, float) / np.linalg.norm(emitter.direction)
         interval = len(layer) * spacing**3 / emitter.flow_rate
-        return cls(layer, emitter.speed * direction, interval, emitter.start_time, emitter.end_time)
+        # layer k leaves at start + (k + ½) interval: the emitted volume is within half a layer of Q t
+        first = emitter.start_time + 0.5 * interval
+        return cls(layer, emitter.speed * direction, interval, first, emitter.end_time)
 
     @property
     def reserve(self) -> int:
@@ -450,6 +446,7 @@ class WCSPHSolver:
             self.wall_thickness = math.ceil(h / spacing) * spacing
             if self.terms.boundary:
                 walls = container.sample_walls(spacing, h)
+                self.container = container  # owns the wp.Mesh that the shape refers to
                 self.shape = container.shape(self.device)
                 self.boundary_x = wp.array(walls, dtype=wp.vec3)
                 # Ψ_b = ρ0/δ_b over the continued lattice = the fluid particle mass (Akinci 2012 eq. 5).

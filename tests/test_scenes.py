@@ -1,0 +1,128 @@
+"""Containers of any shape hold their fluid; emitters pour what they promise; the gallery runs."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from warpsph.cli import main
+from warpsph.config import load_scene, scene_from_dict
+from warpsph.io.export import read_run_frames
+from warpsph.run import build_solver, run_scene
+from warpsph.shapes import ContainerGeometry
+
+ROOT = Path(__file__).parents[1]
+CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+
+
+def slosh_scene(container: dict) -> dict:
+    return {
+        "name": "slosh",
+        "device": "cpu",
+        "particles": {"spacing": 0.008},
+        "container": container,
+        "fluid_blocks": [{"min": [-0.04, 0.01, -0.03], "max": [0.04, 0.05, 0.03], "velocity": [1.5, 0.5, 0.0]}],
+        "physics": {"eos": {"type": "tait", "speed_of_sound": 25.0}, "artificial_viscosity": 0.02},
+        "time": {"end_time": 0.4, "fps": 25},
+        "output": {"formats": ["npz"], "fields": ["velocity"]},
+    }
+
+
+@pytest.mark.parametrize(
+    "container",
+    [
+        {"type": "box", "min": [-0.06, 0.0, -0.04], "max": [0.06, 0.1, 0.04], "rotation_deg": [0, 0, 15]},
+        {"type": "cylinder", "radius": 0.06, "height": 0.1, "rotation_deg": [12, 0, 8]},
+        {"type": "capsule", "radius": 0.06, "height": 0.04, "rotation_deg": [0, 0, -20], "position": [0, -0.01, 0]},
+    ],
+    ids=["tilted-box", "tilted-cylinder", "tilted-capsule"],
+)
+def test_sloshing_fluid_never_leaves_a_closed_tilted_container(tmp_path, container):
+    scene = scene_from_dict(slosh_scene(container))
+    run_scene(scene, tmp_path, progress=False)
+    geometry = ContainerGeometry(scene.container)
+    frames = read_run_frames(tmp_path)
+    assert len(frames) == 11
+    moved = np.abs(frames[-1]["position"].mean(axis=0) - frames[0]["position"].mean(axis=0)).max()
+    assert moved > 0.005  # it really sloshed
+    for frame in frames:
+        assert geometry.distance(frame["position"]).max() <= 0.0  # signed distance to the wall ≥ 0
+
+
+def test_bottle_walls_follow_its_tilt():
+    scene = load_scene(ROOT / "configs" / "candy_ocean.yaml")
+    geometry = ContainerGeometry(scene.container)
+    walls = geometry.sample_walls(scene.particles.spacing, scene.particles.support_radius)
+    local = (walls - geometry.translation) @ geometry.rotation
+    radial = np.hypot(local[:, 0], local[:, 2])
+    assert local[:, 1].max() <= geometry.top + 1e-9  # no lid over the mouth
+    body = (local[:, 1] > 0.01) & (local[:, 1] < 0.07)
+    assert radial[body].min() > scene.container.body_radius - 1e-9  # walls outside the body's surface
+    assert radial[body].max() < scene.container.body_radius + 2 * scene.particles.spacing + 1e-3
+
+
+def test_emitted_volume_matches_flow_rate_times_time():
+    scene = scene_from_dict(
+        {
+            "name": "pour",
+            "device": "cpu",
+            "particles": {"spacing": 0.002},
+            "emitters": [
+                {"position": [0, 0.3, 0], "flow_rate": 1.0e-4, "speed": 1.0, "start_time": 0.02, "end_time": 0.2}
+            ],
+            "time": {"end_time": 0.25, "fps": 50},
+        }
+    )
+    solver = build_solver(scene)
+    assert solver.count == 0 and solver.capacity > 0
+    for t in (0.1, 0.15, 0.2, 0.25):
+        solver.advance_to(t)
+        expected = 1.0e-4 * (min(t, 0.2) - 0.02)
+        assert abs(solver.emitted * 0.002**3 / expected - 1.0) < 0.02, t
+    assert solver.count == solver.emitted <= solver.capacity
+    assert len(set(solver.field("id").tolist())) == solver.count  # every emitted particle has its own id
+
+
+def test_mesh_container_is_loaded_sampled_and_holds_its_fluid(tmp_path):
+    scene = load_scene(ROOT / "configs" / "mesh_tank.yaml", ["device=cpu", "time.end_time=0.2", "output.formats=[npz]"])
+    geometry = ContainerGeometry(scene.container)
+    walls = geometry.sample_walls(scene.particles.spacing, scene.particles.support_radius)
+    assert len(walls) > 1000 and geometry.distance(walls).min() > 0
+    run_scene(scene, tmp_path, progress=False)
+    for frame in read_run_frames(tmp_path):
+        assert geometry.distance(frame["position"]).max() <= 0.0
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [(None, "not found"), ("this is not a mesh\n", "cannot read the mesh")],
+    ids=["missing", "bad"],
+)
+def test_missing_or_unreadable_mesh_is_one_line_exit_2(tmp_path, text, expected):
+    if text is not None:
+        (tmp_path / "broken.obj").write_text(text)
+    scene = (ROOT / "configs" / "mesh_tank.yaml").read_text().replace("meshes/tank.obj", "broken.obj")
+    (tmp_path / "scene.yaml").write_text(scene)
+    result = subprocess.run(
+        [sys.executable, "-m", "warpsph.cli", "run", "scene.yaml", "--end-time", "0.01"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
+    )
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1, result.stderr
+    assert expected in lines[0] and "broken.obj" in lines[0]
+
+
+@pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])
+def test_every_gallery_scene_validates_and_runs_a_few_steps(config, tmp_path):
+    assert main(["validate", str(config)]) == 0
+    scene = load_scene(config, ["device=cpu", "output.formats=[npz]", "output.render=null"])
+    solver = build_solver(scene)
+    solver.advance_to(min(0.02, scene.time.end_time))
+    assert solver.steps > 0 or solver.count == 0
+    for name in ("position", "velocity"):
+        assert np.isfinite(solver.field(name)).all()
