@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The main job: set up, then simulate the default scene into outputs/<scene name>/.
+# The main job: set up, then simulate and render the default scene, the candy ocean pour, into outputs/candy_ocean/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-.venv/bin/warpsph run configs/dam_break.yaml "$@"
+.venv/bin/warpsph run configs/candy_ocean.yaml "$@"

@@ -161,6 +161,7 @@ class Renderer:
             if cam is None:
                 self.plotter.camera_position = default_camera(self.scene, frame)
                 self.plotter.reset_camera()  # keep the direction, fit the container in view
+                self.plotter.camera.zoom(0.85)
             else:
                 self.plotter.camera_position = [cam.position, cam.focal_point, cam.up]
                 self.plotter.camera.view_angle = cam.view_angle
