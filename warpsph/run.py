@@ -21,6 +21,7 @@ from warpsph.geometry import sample_fluid_block
 from warpsph.io.atomic import atomic_write_bytes, atomic_write_json
 from warpsph.io.frames import NpzSink
 from warpsph.io.writer import FrameWriter, Sink
+from warpsph.monitor import check_frame
 from warpsph.shapes import ContainerGeometry
 from warpsph.solvers.wcsph import WCSPHSolver
 
@@ -94,25 +95,6 @@ def particle_colors(solver: WCSPHSolver, scene: Scene) -> np.ndarray:
     return rgb.numpy()
 
 
-def density_error(solver: WCSPHSolver) -> float:
-    """Mean |ρ/ρ0 − 1| over the particles (dimensionless)."""
-    if solver.count == 0:
-        return 0.0
-    return float(np.abs(solver.field("density") / solver.params.rest_density - 1.0).mean())
-
-
-def check_finite(solver: WCSPHSolver) -> None:
-    for name in ("position", "velocity"):
-        values = solver.field(name)
-        bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
-        if len(bad):
-            raise SimulationDiverged(
-                "non_finite",
-                f"{name} of particle {bad[0]} is not finite at t = {solver.time:.6g} s (step {solver.steps}); "
-                "reduce time.cfl or time.max_dt",
-            )
-
-
 def prepare_output(out_dir: Path) -> None:
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -163,8 +145,7 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
 
     def output(index: int) -> None:
         t0 = time.perf_counter()
-        check_finite(solver)
-        errors.append(density_error(solver))
+        errors.append(check_frame(solver))
         if writer.sinks:
             writer.submit(index, solver.time, frame_fields(solver, scene))
         manifest["frames"] = index + 1
