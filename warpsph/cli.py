@@ -141,9 +141,14 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    return run(parser(), argv)
+
+
+def run(top: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
+    """Parse and dispatch; bad input → one line on stderr and exit 2, divergence → exit 3."""
+    args = top.parse_args(argv)
     try:
-        if args.command in ("run", "render", "export"):
+        if args.command in ("run", "render", "export", "study"):
             from warpsph.device import init_warp
 
             init_warp()

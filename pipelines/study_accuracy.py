@@ -1,0 +1,172 @@
+"""Accuracy study: run a validation scene at several settings, measure its error, plot error
+against wall time (a work-precision diagram).
+
+A study file names a scene, the metric, common overrides, curves (one per option compared) and the
+values of one key to vary along every curve (usually the particle spacing):
+
+    name: dam_break_resolution
+    scene: ../dam_break.yaml          # relative to the study file
+    metric: dam_break_front           # dam_break_front | hydrostatic | droplet
+    reference: martin_moyce           # dam_break_front only: martin_moyce | koshizuka_oka
+    set: {time.end_time: 0.2}
+    curves: {tait_c20: {}, tait_c40: {physics.eos.speed_of_sound: 40.0}}
+    vary: {particles.spacing: [0.0057, 0.0038, 0.0029]}
+
+Writes ``study.csv`` (run, curve, value, particles, steps, wall_time_s, device, metric, error),
+``study.md``, ``error_vs_time.png`` and, for the dam break, ``front.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from warpsph.config import apply_override, read_scene_yaml, read_yaml, scene_from_dict
+from warpsph.errors import ConfigError
+from warpsph.io.export import read_run_frames
+from warpsph.metrics import dam_break_front, droplet_metrics, front_time_error, hydrostatic_error
+from warpsph.reference import FRONTS
+from warpsph.run import run_scene
+
+ERROR_OF = {"dam_break_front": "front_time_rms", "hydrostatic": "pressure_l2", "droplet": "asphericity"}
+
+
+class Study(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
+    scene: str
+    metric: Literal["dam_break_front", "hydrostatic", "droplet"]
+    reference: Literal["martin_moyce", "koshizuka_oka"] = "martin_moyce"
+    set: dict[str, object] = {}
+    curves: dict[str, dict[str, object]] = {"default": {}}
+    vary: dict[str, list[float]] = Field(min_length=1, max_length=1)
+
+
+def load_study(path: Path) -> tuple[Study, Path]:
+    try:
+        study = Study.model_validate(read_yaml(path))
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        raise ConfigError(f"{path}: {'.'.join(map(str, first['loc']))}: {first['msg']}") from None
+    scene = (path.parent / study.scene).resolve()
+    if not scene.is_file():
+        raise ConfigError(f"{path}: scene: {study.scene} not found")
+    return study, scene
+
+
+def scene_for(scene_path: Path, overrides: dict[str, object]):
+    data = read_scene_yaml(scene_path)
+    for key, value in overrides.items():
+        apply_override(data, key.split("."), value)
+    return scene_from_dict(data, str(scene_path), scene_path.parent)
+
+
+def measure(study: Study, scene, frames: list[dict]) -> dict[str, float]:
+    if study.metric == "dam_break_front":
+        times, fronts = dam_break_front(frames, scene)
+        return {"front_time_rms": front_time_error(times, fronts, study.reference)}
+    if study.metric == "hydrostatic":
+        return hydrostatic_error(frames[-1], scene)
+    return droplet_metrics(frames, scene)
+
+
+def run_study(path: Path, out_root: Path, progress: bool = False) -> list[dict]:
+    """Run every curve × value of a study, write its table and plots; returns the rows."""
+    study, scene_path = load_study(path)
+    out = out_root / study.name
+    ((key, values),) = study.vary.items()
+    rows = []
+    for curve, changes in study.curves.items():
+        for value in values:
+            run = f"{curve}-{key.split('.')[-1]}{value:g}"
+            overrides = {**study.set, **changes, key: value, "output.formats": ["npz"], "output.render": None}
+            overrides.setdefault("output.fields", ["velocity", "density", "pressure"])
+            scene = scene_for(scene_path, overrides)
+            manifest = run_scene(scene, out / run, progress=progress)
+            frames = read_run_frames(out / run)
+            metrics = measure(study, scene, frames)
+            rows.append(
+                {
+                    "run": run,
+                    "curve": curve,
+                    key: value,
+                    "particles": manifest["particles"],
+                    "steps": manifest["steps"],
+                    "wall_time_s": round(manifest["wall_time_s"], 3),
+                    "device": manifest["device"],
+                    "metric": ERROR_OF[study.metric],
+                    "error": metrics[ERROR_OF[study.metric]],
+                    **{k: v for k, v in metrics.items() if k != ERROR_OF[study.metric]},
+                }
+            )
+            if study.metric == "dam_break_front":
+                rows[-1]["_front"] = dam_break_front(frames, scene)
+    write_outputs(study, out, key, rows)
+    return rows
+
+
+def write_outputs(study: Study, out: Path, key: str, rows: list[dict]) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    columns = [c for c in rows[0] if not c.startswith("_")]
+    with open(out / "study.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, columns, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    lines = [f"| {' | '.join(columns)} |", f"|{' --- |' * len(columns)}"]
+    for r in rows:
+        cells = [f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in columns]
+        lines.append(f"| {' | '.join(cells)} |")
+    (out / "study.md").write_text(f"# {study.name}\n\n" + "\n".join(lines) + "\n")
+    plot_error_vs_time(study, out, rows)
+    if study.metric == "dam_break_front":
+        plot_front(out, key, rows)
+
+
+def plot_error_vs_time(study: Study, out: Path, rows: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for curve in study.curves:
+        pts = [(r["wall_time_s"], r["error"]) for r in rows if r["curve"] == curve and math.isfinite(r["error"])]
+        if pts:
+            ax.loglog(*zip(*sorted(pts)), "o-", label=curve)
+    ax.set_xlabel("wall time (s)")
+    ax.set_ylabel(f"error: {ERROR_OF[study.metric]}")
+    ax.set_title(f"{study.name}: error against run time ({rows[0]['device']})")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "error_vs_time.png", dpi=120)
+    plt.close(fig)
+
+
+def plot_front(out: Path, key: str, rows: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for r in rows:
+        times, fronts = r["_front"]
+        ax.plot(times, fronts, "-", label=f"{r['curve']} {key.split('.')[-1]}={r[key]:g}")
+    for name, data in FRONTS.items():
+        ax.plot(data[:, 0], data[:, 1], "ks" if name == "martin_moyce" else "k^", mfc="none", label=name)
+    ax.set_xlim(0, 3.5)
+    ax.set_ylim(1, 4.5)
+    ax.set_xlabel("T = t √(2g/a)")
+    ax.set_ylabel("Z = x_front / a")
+    ax.set_title("dam break surge front")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "front.png", dpi=120)
+    plt.close(fig)

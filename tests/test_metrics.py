@@ -1,0 +1,48 @@
+"""Accuracy metrics against hand-made frames whose answer is known."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from warpsph.config import load_scene
+from warpsph.metrics import asphericity, dam_break_front, front_time_error, hydrostatic_error
+from warpsph.reference import MARTIN_MOYCE_FRONT
+
+ROOT = Path(__file__).parents[1]
+
+
+def test_front_that_follows_martin_moyce_has_zero_error_and_a_late_one_ten_percent():
+    t, z = MARTIN_MOYCE_FRONT[:, 0], MARTIN_MOYCE_FRONT[:, 1]
+    assert front_time_error(t, z) < 1e-12
+    assert abs(front_time_error(1.1 * t, z) - 0.1) < 1e-9
+    assert front_time_error(t[:5], z[:5]) == math.inf  # never reached Z = 3.5
+
+
+def test_dam_break_front_is_measured_in_column_widths():
+    scene = load_scene(ROOT / "configs" / "dam_break.yaml")
+    a = 0.05715
+    x = np.array([[0.01, 0.0, 0.0], [2 * a - scene.particles.spacing / 2, 0.0, 0.0]])
+    times, fronts = dam_break_front([{"time": 0.1, "position": x}], scene)
+    assert abs(fronts[0] - 2.0) < 1e-6 and abs(times[0] - 0.1 * math.sqrt(2 * 9.81 / a)) < 1e-9
+
+
+def test_hydrostatic_error_of_the_exact_field_is_zero():
+    scene = load_scene(ROOT / "configs" / "hydrostatic.yaml")
+    dx = scene.particles.spacing
+    g = np.arange(10) * dx + dx / 2
+    x = np.stack(np.meshgrid(g, g, g[:5], indexing="ij"), -1).reshape(-1, 3)
+    surface = x[:, 1].max() + dx / 2
+    frame = {"position": x, "pressure": 1000 * 9.81 * (surface - x[:, 1]), "density": np.full(len(x), 1000.0)}
+    errors = hydrostatic_error(frame, scene)
+    assert errors["pressure_l2"] < 1e-9 and errors["density_error"] == 0
+    frame["pressure"] = frame["pressure"] * 1.02
+    assert 0.005 < hydrostatic_error(frame, scene)["pressure_l2"] < 0.02
+
+
+def test_asphericity_of_a_sphere_is_small_and_of_a_cube_is_not():
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(4000, 3))
+    sphere = 0.01 * v / np.linalg.norm(v, axis=1, keepdims=True) * rng.uniform(0, 1, (4000, 1)) ** (1 / 3)
+    cube = rng.uniform(-0.01, 0.01, (4000, 3))
+    assert asphericity({"position": sphere}, 0.001) < 0.03 < asphericity({"position": cube}, 0.001)

@@ -1,0 +1,73 @@
+"""Experimental reference data, typed from the papers' tables (the project's own copy).
+
+Dam break of a water column a × n²a with n² = 2 (front position Z = x/a against T = t·√(2g/a)):
+
+- ``MARTIN_MOYCE_FRONT``: Martin, J. C. & Moyce, W. J. (1952), "An experimental study of the collapse
+  of liquid columns on a rigid horizontal plane", Phil. Trans. R. Soc. A 244:312-324, Tables 2 and 6,
+  a = 2.25 in (as listed in Ocellaris, scripts/plot_dam_break.py, and Lethe's dam-break example).
+- ``MARTIN_MOYCE_HEIGHT``: the same paper's residual column height H = η/(n²a) at the back wall
+  against τ = t·√(g/a).
+- ``KOSHIZUKA_OKA_FRONT``: Koshizuka, S. & Oka, Y. (1996), "Moving-particle semi-implicit method for
+  fragmentation of incompressible fluid", Nucl. Sci. Eng. 123:421-434, experimental front, column
+  L × 2L with L = 0.146 m (as listed in PySPH, pysph/examples/db_exp_data.py).
+"""
+
+import numpy as np
+
+MARTIN_MOYCE_FRONT = np.array(
+    [
+        (0.41, 1.11),
+        (0.84, 1.22),
+        (1.19, 1.44),
+        (1.43, 1.67),
+        (1.63, 1.89),
+        (1.83, 2.11),
+        (1.98, 2.33),
+        (2.20, 2.56),
+        (2.32, 2.78),
+        (2.51, 3.00),
+        (2.65, 3.22),
+        (2.83, 3.44),
+        (2.98, 3.67),
+        (3.11, 3.89),
+        (3.33, 4.11),
+    ]
+)  # fmt: skip  (T, Z)
+
+MARTIN_MOYCE_HEIGHT = np.array(
+    [
+        (0.56, 0.94),
+        (0.77, 0.89),
+        (0.93, 0.83),
+        (1.08, 0.78),
+        (1.28, 0.72),
+        (1.46, 0.67),
+        (1.66, 0.61),
+        (1.84, 0.56),
+        (2.00, 0.50),
+        (2.21, 0.44),
+        (2.45, 0.39),
+        (2.70, 0.33),
+        (3.06, 0.28),
+        (3.44, 0.22),
+        (4.20, 0.17),
+        (5.25, 0.11),
+        (7.40, 0.06),
+    ]
+)  # fmt: skip  (τ, H)
+
+KOSHIZUKA_OKA_FRONT = np.array(
+    [
+        (0.0, 1.0),
+        (0.381, 1.111),
+        (0.769, 1.252),
+        (1.153, 1.505),
+        (1.537, 1.892),
+        (1.935, 2.241),
+        (2.323, 2.615),
+        (2.719, 3.003),
+        (3.096, 3.624),
+    ]
+)  # fmt: skip  (T, Z)
+
+FRONTS = {"martin_moyce": MARTIN_MOYCE_FRONT, "koshizuka_oka": KOSHIZUKA_OKA_FRONT}
