@@ -1,10 +1,14 @@
 """The per-frame check catches a non-finite particle and names it."""
 
+import json
+
 import numpy as np
 import pytest
 
+from warpsph.cli import main
 from warpsph.config import scene_from_dict
 from warpsph.errors import SimulationDiverged
+from warpsph.io.export import read_run_frames
 from warpsph.monitor import check_frame
 from warpsph.run import build_solver
 
@@ -27,5 +31,29 @@ def test_injected_nan_is_caught_with_the_particle_id():
     row = 17
     v[row] = [np.nan, 0.0, 0.0]
     solver.v.assign(np.concatenate([v, solver.v.numpy()[solver.count :]]))
-    with pytest.raises(SimulationDiverged, match=f"particle {solver.field('id')[row]} is not finite"):
+    with pytest.raises(
+        SimulationDiverged, match=f"particle {solver.field('id')[row]}: position or velocity is not finite"
+    ):
         check_frame(solver)
+
+
+def test_a_too_soft_fluid_thrown_at_a_wall_stops_on_density_and_writes_no_nan(tmp_path):
+    scene = tmp_path / "soft.yaml"
+    scene.write_text(
+        """
+name: soft
+device: cpu
+particles: {spacing: 0.01}
+fluid_blocks: [{min: [0.02, 0.0, 0.0], max: [0.08, 0.06, 0.05], velocity: [-20.0, 0.0, 0.0]}]
+container: {type: box, min: [0, 0, 0], max: [0.2, 0.1, 0.05]}
+physics: {eos: {type: tait, speed_of_sound: 2.0}}
+time: {end_time: 0.05, fps: 400, dt: 1.0e-4}
+output: {formats: [vtu], fields: [velocity, density]}
+"""
+    )
+    code = main(["run", str(scene), "--out", str(tmp_path / "run"), "--quiet"])
+    manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
+    assert code == 3 and manifest["status"] == "diverged" and manifest["criterion"] == "density"
+    assert "remedy" in manifest["diagnostic"]
+    frames = read_run_frames(tmp_path / "run")
+    assert frames and all(np.isfinite(f["position"]).all() and np.isfinite(f["density"]).all() for f in frames)

@@ -227,6 +227,17 @@ class Time(_Model):
     """Fixed time step (s); when set, the adaptive limits are not applied."""
 
 
+class Monitor(_Model):
+    """When a run counts as diverged (checked on the device at every output frame)."""
+
+    max_density_ratio: Annotated[float, Field(gt=1.0)] = 1.5
+    """ρ/ρ0 above this is unphysical for weakly compressible SPH (it aims at ~1 %)."""
+    max_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = 0.01
+    """Diverged when more than this fraction of particles is over the density bound."""
+    domain_margin: Annotated[float, Field(ge=0.0)] = 1.0
+    """A particle farther than this many container sizes outside the container has escaped."""
+
+
 class Color(_Model):
     """The paper's HSV colouring (Wang 2023, Algorithm 1)."""
 
@@ -291,6 +302,7 @@ class Scene(_Model):
     time: Time
     color: Color | None = Color()
     output: Output = Output()
+    monitor: Monitor = Monitor()
     seed: int = 0
 
     @model_validator(mode="after")
