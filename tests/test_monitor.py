@@ -57,3 +57,41 @@ output: {formats: [vtu], fields: [velocity, density]}
     assert "remedy" in manifest["diagnostic"]
     frames = read_run_frames(tmp_path / "run")
     assert frames and all(np.isfinite(f["position"]).all() and np.isfinite(f["density"]).all() for f in frames)
+
+
+def stress_args(tmp_path, *sets):
+    base = str(__import__("pathlib").Path(__file__).parents[1] / "configs" / "stress" / "base.yaml")
+    return [
+        "run",
+        base,
+        "--out",
+        str(tmp_path / "run"),
+        "--quiet",
+        "--device",
+        "cpu",
+        *[x for s in sets for x in ("--set", s)],
+    ]
+
+
+@pytest.mark.parametrize(
+    ("sets", "expected"),
+    [
+        (["fluid_blocks.0.min=[0.5, 0.0, 0.0]", "fluid_blocks.0.max=[0.55, 0.05, 0.017]"], "outside the container"),
+        (["fluid_blocks=[{min: [0.1, 0.05, 0.0], max: [0.1, 0.05, 0.0]}]"], "no block holds a particle"),
+        (["container.max=[0.4, 0.17145, 0.005]"], "narrower than the support radius"),
+    ],
+    ids=["outside-container", "empty-block", "container-below-h"],
+)
+def test_impossible_geometry_is_rejected_before_anything_is_written(tmp_path, capsys, sets, expected):
+    assert main(stress_args(tmp_path, *sets)) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and expected in err[0]
+    assert not (tmp_path / "run").exists()
+
+
+def test_fixed_time_step_above_the_limit_is_honoured_with_a_warning(tmp_path, capsys):
+    code = main(stress_args(tmp_path, "time.dt=2.0e-4", "time.end_time=0.002"))
+    err = capsys.readouterr().err
+    manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
+    assert "time.dt = 0.0002 s is" in err and "stable limit" in err and manifest["warnings"]
+    assert code == 0 and manifest["steps"] in (10, 11)  # 0.002 s / 2e-4 s (+ a float32 remainder step)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -24,6 +25,7 @@ from warpsph.io.writer import FrameWriter, Sink
 from warpsph.monitor import check_frame
 from warpsph.shapes import ContainerGeometry
 from warpsph.solvers.wcsph import WCSPHSolver
+from warpsph.timestep import time_step_warnings
 
 
 def initial_particles(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
@@ -37,13 +39,25 @@ def initial_particles(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
 
 
 def build_solver(scene: Scene, device: str | None = None) -> WCSPHSolver:
-    """Sample the fluid and the container and set up the solver on ``device`` (default the scene's)."""
+    """Sample the fluid and the container and set up the solver on ``device`` (default the scene's).
+
+    Raises :class:`ConfigError` for a scene without fluid particles or with fluid outside its container.
+    """
     positions, velocities = initial_particles(scene)
+    if len(positions) == 0 and not scene.emitters:
+        raise ConfigError("fluid_blocks: no block holds a particle at this spacing; enlarge a block or add an emitter")
     container = None
     if scene.container is not None:
         container = ContainerGeometry(scene.container)
-        inside = container.distance(positions) < -0.25 * scene.particles.spacing if len(positions) else []
-        positions, velocities = positions[inside], velocities[inside]  # none inside the wall material
+        phi = container.distance(positions) if len(positions) else np.zeros(0)
+        outside = np.flatnonzero(phi > 0.0)
+        if len(outside):
+            raise ConfigError(
+                f"fluid_blocks: {len(outside)} particles lie outside the container (e.g. at "
+                f"{np.round(positions[outside[0]], 4).tolist()} m); move the blocks inside it"
+            )
+        inside = phi < -0.25 * scene.particles.spacing  # none in the wall's first half layer
+        positions, velocities = positions[inside], velocities[inside]
     return WCSPHSolver(scene, positions, velocities, container, device)
 
 
@@ -120,12 +134,14 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
     Raises :class:`SimulationDiverged` after writing a ``diverged`` manifest.
     """
     start = time.perf_counter()
+    device = resolve_device(device or scene.device)
+    phases: dict = {"setup": 0.0, "simulate": 0.0, "output": 0.0}
+    solver = build_solver(scene, device)  # bad geometry is reported before anything is written
     prepare_output(out_dir)
     atomic_write_bytes(out_dir / "scene.resolved.yaml", yaml.safe_dump(scene.model_dump(mode="json")).encode())
-    device = resolve_device(device or scene.device)
-    wp.config.log_level = 30
-    phases: dict = {"setup": 0.0, "simulate": 0.0, "output": 0.0}
-    solver = build_solver(scene, device)
+    warnings = time_step_warnings(solver)
+    for line in warnings:
+        print(f"warning: {line}", file=sys.stderr)
     writer = FrameWriter(make_sinks(scene, out_dir))
     manifest = {
         "scene": scene.name,
@@ -138,6 +154,7 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
         "versions": versions(),
         "fps": scene.time.fps,
         "frames": 0,
+        "warnings": warnings,
     }
     phases["setup"] = time.perf_counter() - start
     frames = frame_count(scene)

@@ -9,6 +9,7 @@ with h_s = h/2 the smoothing length. A fixed ``time.dt`` replaces the first four
 
 from __future__ import annotations
 
+import numpy as np
 import warp as wp
 
 from warpsph.config import Scene
@@ -70,3 +71,29 @@ def choose_time_step(
     clock[1] = wp.float64(dt)
     stats[MAX_SPEED2] = 0.0
     stats[MAX_ACCEL2] = 0.0
+
+
+@wp.kernel(enable_backward=False)
+def _stable_step(speed: float, accel: float, limits: TimeStepLimits, dt: wp.array(dtype=float)):
+    dt[0] = stable_time_step(speed, accel, limits)
+
+
+def time_step_warnings(solver) -> list[str]:
+    """A fixed ``time.dt`` is honoured, but said to be unsafe when it exceeds the adaptive limits
+    for the initial state (speed of the fastest particle or emitter, gravity as acceleration)."""
+    fixed = solver.scene.time.dt
+    if not fixed:
+        return []
+    speed = float(np.sqrt(solver.stats.numpy()[0]))
+    accel = float(np.linalg.norm(solver.scene.physics.gravity))
+    limits = TimeStepLimits.from_scene(solver.scene, solver.limits.sound_speed)
+    limits.fixed_dt = 0.0
+    out = wp.zeros(1, dtype=float, device="cpu")
+    wp.launch(_stable_step, 1, inputs=(speed, accel, limits, out), device="cpu")
+    limit = float(out.numpy()[0])
+    if fixed <= limit:
+        return []
+    return [
+        f"time.dt = {fixed:g} s is {fixed / limit:.3g}× the stable limit {limit:.3g} s (CFL {solver.scene.time.cfl}, "
+        f"c = {solver.limits.sound_speed:g} m/s); the run may diverge: set time.dt ≤ {limit:.3g} or remove it"
+    ]
