@@ -35,7 +35,7 @@ def slosh_scene(container: dict) -> dict:
     [
         {"type": "box", "min": [-0.06, 0.0, -0.04], "max": [0.06, 0.1, 0.04], "rotation_deg": [0, 0, 15]},
         {"type": "cylinder", "radius": 0.06, "height": 0.1, "rotation_deg": [12, 0, 8]},
-        {"type": "capsule", "radius": 0.06, "height": 0.04, "rotation_deg": [0, 0, -20], "position": [0, -0.01, 0]},
+        {"type": "capsule", "radius": 0.07, "height": 0.06, "rotation_deg": [0, 0, -20], "position": [0, -0.03, 0]},
     ],
     ids=["tilted-box", "tilted-cylinder", "tilted-capsule"],
 )
