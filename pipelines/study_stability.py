@@ -114,7 +114,7 @@ def plot_map(out: Path, rows: list[dict], cfl: float) -> None:
     ax.set_xlabel("speed of sound c (m/s)")
     ax.set_ylabel("fixed Δt / (λ Δx / c)")
     ax.set_title("stability map: o stable, x diverged")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
     fig.savefig(out / "stability_map.png", dpi=120)
     plt.close(fig)

@@ -228,7 +228,7 @@ class Time(_Model):
 
 
 class Monitor(_Model):
-    """When a run counts as diverged (checked on the device at every output frame)."""
+    """When a run counts as diverged (checked on the device every ≤ 64 substeps and at every frame)."""
 
     max_density_ratio: Annotated[float, Field(gt=1.0)] = 1.5
     """ρ/ρ0 above this is unphysical for weakly compressible SPH (it aims at ~1 %)."""

@@ -197,7 +197,7 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
             task = bar.add_task(scene.name, total=scene.time.end_time, error=errors[-1])
             for index in range(1, frames + 1):
                 t0 = time.perf_counter()
-                solver.advance_to(min(index / scene.time.fps, scene.time.end_time))
+                solver.advance_to(min(index / scene.time.fps, scene.time.end_time), check=lambda: check_frame(solver))
                 phases["simulate"] += time.perf_counter() - t0
                 output(index)
                 bar.update(task, completed=solver.time, error=errors[-1])

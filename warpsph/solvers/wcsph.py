@@ -556,9 +556,10 @@ class WCSPHSolver:
     def _next_emission(self) -> float:
         return min((e.next_time for e in self.emitters if e.next_time < e.end_time), default=math.inf)
 
-    def advance_to(self, frame_end: float) -> None:
-        """Substep until the simulated clock reaches ``frame_end`` (s), syncing once per chunk;
-        emitters release their layers at their exact times on the way."""
+    def advance_to(self, frame_end: float, check=None) -> None:
+        """Substep until the simulated clock reaches ``frame_end`` (s), syncing once per chunk of at
+        most 64 substeps, when ``check()`` (the run's monitor) runs too; emitters release their
+        layers at their exact times on the way."""
         while True:
             t, dt = self.clock.numpy()
             if dt > 0.0:
@@ -573,6 +574,8 @@ class WCSPHSolver:
                 continue
             for _ in range(min(MAX_CHUNK, max(1, math.floor(remaining / self._last_dt)))):
                 self.substep(target)
+            if check is not None:
+                check()
 
     def field(self, name: str) -> np.ndarray:
         """A per-particle field of the active particles as a host array: position, velocity,
