@@ -1,7 +1,7 @@
-"""Health of a run, reduced on the device after every chunk of substeps (≤ 64) and every frame: the run stops with one line naming the
-criterion, the step, the simulated time, the offending particle and a remedy, instead of writing
-nonsense. Criteria: non-finite positions or velocities; too many particles over the density bound;
-particles that escaped far outside the container."""
+"""Health of a run, reduced on the device after every chunk of substeps (at most 64) and at every
+frame. On trouble the run stops with one line naming the criterion, the step, the simulated time,
+the offending particle and a remedy, instead of writing nonsense. Criteria: non-finite positions
+or velocities; too many particles over the density bound; particles escaped from the container."""
 
 from __future__ import annotations
 
