@@ -12,9 +12,13 @@ cases:
   fixed_dt_10x_cfl:     {set: {time.dt: 1.1e-3}, expected: "diverges:left_domain"}
   viscosity_x1000:      {set: {physics.viscosity: 1.0}, expected: completes}
   surface_tension_x100: {set: {physics.surface_tension: {coefficient: 20.0, surface_only: true}}, expected: completes}
-  impact_20_m_s:        {set: {fluid_blocks.0.velocity: [20.0, 0.0, 0.0], time.end_time: 0.03}, expected: completes}
-  # two identical blocks: every particle has a twin at distance 0
-  coincident_particles: {set: {fluid_blocks: [{min: [0, 0, 0], max: [0.05715, 0.1143, 0.017145]}, {min: [0, 0, 0], max: [0.05715, 0.1143, 0.017145]}]}, expected: completes}
+  # thrown at the far wall at 20 m/s: with c = 20 m/s (Mach 1) the fluid is squeezed past 1.5 ρ0 and
+  # the monitor stops it; with c = 200 m/s (Mach 0.1, as WCSPH needs) it stays stable
+  impact_20_m_s_c20:    {set: {fluid_blocks.0.velocity: [20.0, 0.0, 0.0], time.end_time: 0.03}, expected: "diverges:density"}
+  impact_20_m_s_c200:   {set: {fluid_blocks.0.velocity: [20.0, 0.0, 0.0], physics.eos.speed_of_sound: 200.0, time.end_time: 0.02}, expected: completes}
+  # two identical blocks: every particle has a twin at distance 0; the forces stay finite, but the
+  # density doubles at once, which the monitor reports (criterion density) with its remedy
+  coincident_particles: {set: {fluid_blocks: [{min: [0, 0, 0], max: [0.05715, 0.1143, 0.017145]}, {min: [0, 0, 0], max: [0.05715, 0.1143, 0.017145]}]}, expected: "diverges:density"}
   outside_container:    {set: {fluid_blocks.0.min: [0.5, 0.0, 0.0], fluid_blocks.0.max: [0.55, 0.05, 0.017]}, expected: rejected}
   single_particle:      {set: {fluid_blocks: [{min: [0.1, 0.05, 0.0], max: [0.105715, 0.055715, 0.005715]}]}, expected: completes}
   empty_fluid_block:    {set: {fluid_blocks: [{min: [0.1, 0.05, 0.0], max: [0.1, 0.05, 0.0]}]}, expected: rejected}
