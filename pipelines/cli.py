@@ -1,5 +1,5 @@
 """The ``warpsph`` command: the library's commands plus the multi-run workflows of ``pipelines/``
-(``warpsph study accuracy STUDY.yaml``). The library itself never imports from here."""
+(``warpsph study accuracy|stability``, ``warpsph batch``). The library itself never imports from here."""
 
 from __future__ import annotations
 
@@ -30,6 +30,23 @@ def cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_batch(args: argparse.Namespace) -> int:
+    from pipelines.batch import expand, gpu_devices, run_batch
+
+    path = Path(args.sweep)
+    if args.dry_run:
+        sweep, runs = expand(path)
+        for run in runs:
+            print(f"{Path(args.out) / sweep.name / run['id']}: {run['params']}")
+        return 0
+    devices = gpu_devices() if args.gpus else None
+    rows = run_batch(path, Path(args.out), args.workers, args.dask, args.scheduler, args.resume, devices,
+                     progress=not args.quiet)  # fmt: skip
+    bad = [r["run"] for r in rows if r["status"] != "completed"]
+    print(f"{len(rows) - len(bad)}/{len(rows)} runs completed" + (f"; not: {bad}" if bad else ""))
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     top = cli.parser()
     sub = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
@@ -40,6 +57,18 @@ def parser() -> argparse.ArgumentParser:
     study.add_argument("--out", default="outputs/studies", help="root of the study's folder")
     study.add_argument("--quiet", action="store_true")
     study.set_defaults(func=cmd_study)
+
+    batch = sub.add_parser("batch", help="run a sweep: in-process, a process pool, or dask.distributed")
+    batch.add_argument("sweep", help="sweep YAML file (configs/sweeps/)")
+    batch.add_argument("--out", default="outputs", help="root of the sweep's folder")
+    batch.add_argument("--dry-run", action="store_true", help="list the runs and stop")
+    batch.add_argument("--workers", type=int, default=1, help="process-pool (or dask) workers")
+    batch.add_argument("--dask", action="store_true", help="start a dask LocalCluster of --workers processes")
+    batch.add_argument("--scheduler", help="tcp://HOST:PORT of a running dask scheduler")
+    batch.add_argument("--resume", action="store_true", help="skip runs whose manifest says completed")
+    batch.add_argument("--gpus", action="store_true", help="one GPU per run in turn (default: CPU)")
+    batch.add_argument("--quiet", action="store_true")
+    batch.set_defaults(func=cmd_batch)
     return top
 
 

@@ -11,4 +11,4 @@ fi
 python=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$python" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -e ".[export,render,test]"
+.venv/bin/python -m pip install -q -e ".[export,render,batch,test]"

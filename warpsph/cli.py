@@ -148,7 +148,7 @@ def run(top: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     """Parse and dispatch; bad input → one line on stderr and exit 2, divergence → exit 3."""
     args = top.parse_args(argv)
     try:
-        if args.command in ("run", "render", "export", "study"):
+        if args.command in ("run", "render", "export", "study", "batch"):
             from warpsph.device import init_warp
 
             init_warp()

@@ -1,0 +1,69 @@
+"""Sweeps: the same results whichever executor runs them; failures isolated; resume; bad keys."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipelines.batch import run_batch
+from pipelines.cli import main
+from warpsph.io.export import read_run_frames
+
+ROOT = Path(__file__).parents[1]
+EXAMPLE = ROOT / "configs" / "sweeps" / "example.yaml"
+
+
+def final_state(run_dir: Path) -> np.ndarray:
+    frame = read_run_frames(run_dir)[-1]
+    return frame["position"][np.argsort(frame["id"])]
+
+
+def sweep_file(tmp_path: Path, body: str) -> Path:
+    path = tmp_path / "sweep.yaml"
+    path.write_text(f"name: s\nbase: {ROOT / 'configs' / 'stress' / 'base.yaml'}\nset: {{time.end_time: 0.04}}\n{body}")
+    return path
+
+
+def test_dask_local_cluster_gives_the_sequential_results(tmp_path):
+    sequential = run_batch(EXAMPLE, tmp_path / "seq", progress=False)
+    distributed = run_batch(EXAMPLE, tmp_path / "dask", workers=2, dask=True, progress=False)
+    assert [r["status"] for r in distributed] == ["completed"] * 4
+    assert [r["run"] for r in distributed] == [r["run"] for r in sequential]
+    for r in sequential:
+        np.testing.assert_array_equal(
+            final_state(tmp_path / "dask" / "example" / r["run"]), final_state(tmp_path / "seq" / "example" / r["run"])
+        )
+    assert (tmp_path / "dask" / "example" / "summary.csv").exists()
+    assert (tmp_path / "dask" / "example" / "summary.md").exists()
+
+
+def test_a_diverging_run_is_recorded_and_the_others_complete(tmp_path):
+    path = sweep_file(
+        tmp_path, "list:\n  - {time.dt: 1.1e-3}\n  - {physics.viscosity: 0.0}\n  - {physics.viscosity: 0.001}\n"
+    )
+    rows = run_batch(path, tmp_path / "out", workers=2, progress=False)
+    assert [r["status"] for r in rows] == ["diverged", "completed", "completed"]
+    assert "left_domain" in rows[0]["diagnostic"] or "escaped" in rows[0]["diagnostic"]
+
+
+def test_resume_runs_only_what_is_missing(tmp_path):
+    path = sweep_file(tmp_path, "zip: {physics.viscosity: [0.0, 0.001, 0.002]}\n")
+    first = run_batch(path, tmp_path / "out", progress=False)
+    (tmp_path / "out" / "s" / first[1]["run"] / "manifest.json").unlink()  # as if interrupted there
+    again = run_batch(path, tmp_path / "out", resume=True, progress=False)
+    assert [r.get("skipped", "") for r in again] == ["resume", "", "resume"]
+    assert all(r["status"] == "completed" for r in again)
+
+
+def test_unknown_key_path_is_rejected_before_anything_runs(tmp_path, capsys):
+    path = sweep_file(tmp_path, "grid: {physics.viscosty: [0.0, 0.1]}\n")
+    assert main(["batch", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "physics.viscosty: unknown key" in err[0]
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("args", [["--dry-run"]])
+def test_dry_run_lists_four_runs(tmp_path, capsys, args):
+    assert main(["batch", str(EXAMPLE), "--out", str(tmp_path), *args]) == 0
+    assert len(capsys.readouterr().out.strip().splitlines()) == 4
