@@ -153,6 +153,27 @@ def completed(out: Path) -> bool:
     return manifest.is_file() and json.loads(manifest.read_text()).get("status") == "completed"
 
 
+def execute(
+    runs: list[dict], label: str, workers: int = 1, dask: bool = False, scheduler: str | None = None,
+    progress: bool = True,
+) -> dict[str, dict]:  # fmt: skip
+    """Run specs ({id, params, scene, out, device}) on the chosen executor; records by run id."""
+    from rich.progress import Progress
+
+    executor = make_executor(workers, dask, scheduler)
+    records = {}
+    try:
+        futures = [(run, executor.submit(run_one, run)) for run in runs]
+        with Progress(disable=not progress) as bar:
+            task = bar.add_task(label, total=len(futures))
+            for run, future in futures:
+                records[run["id"]] = future.result()
+                bar.advance(task)
+    finally:
+        close_executor(executor)
+    return records
+
+
 def run_batch(
     path: Path,
     out_root: Path,
@@ -164,8 +185,6 @@ def run_batch(
     progress: bool = True,
 ) -> list[dict]:
     """Run a sweep; returns one record per run and writes ``summary.csv`` and ``summary.md``."""
-    from rich.progress import Progress
-
     sweep, runs = expand(path)
     out = out_root / sweep.name
     out.mkdir(parents=True, exist_ok=True)
@@ -176,17 +195,7 @@ def run_batch(
         run["device"] = devices[k % len(devices)]
         if not (resume and completed(Path(run["out"]))):
             todo.append(run)
-    executor = make_executor(workers, dask, scheduler)
-    records = {}
-    try:
-        futures = [(run, executor.submit(run_one, run)) for run in todo]
-        with Progress(disable=not progress) as bar:
-            task = bar.add_task(sweep.name, total=len(futures))
-            for run, future in futures:
-                records[run["id"]] = future.result()
-                bar.advance(task)
-    finally:
-        close_executor(executor)
+    records = execute(todo, sweep.name, workers, dask, scheduler, progress)
     rows = []
     for run in runs:
         if run["id"] in records:

@@ -24,7 +24,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         return 1 if failed else 0
     from pipelines.study_accuracy import run_study
 
-    rows = run_study(Path(args.study), Path(args.out), progress=not args.quiet)
+    rows = run_study(Path(args.study), Path(args.out), not args.quiet, args.workers, args.dask)
     for r in rows:
         print(f"{r['run']}: {r['particles']} particles, {r['wall_time_s']:.1f} s, {r['metric']} = {r['error']:.4g}")
     return 0
@@ -54,6 +54,8 @@ def parser() -> argparse.ArgumentParser:
     study.add_argument("kind", choices=("accuracy", "stability"))
     study.add_argument("study", nargs="?", help="study YAML (configs/studies/, or configs/stress/suite.yaml)")
     study.add_argument("--map", action="store_true", help="stability: sound speed × time-step map")
+    study.add_argument("--workers", type=int, default=1, help="accuracy: runs at once (process pool or dask)")
+    study.add_argument("--dask", action="store_true", help="accuracy: on a dask LocalCluster of --workers")
     study.add_argument("--out", default="outputs/studies", help="root of the study's folder")
     study.add_argument("--quiet", action="store_true")
     study.set_defaults(func=cmd_study)

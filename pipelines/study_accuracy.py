@@ -19,6 +19,7 @@ Writes ``study.csv`` (run, curve, value, particles, steps, wall_time_s, device, 
 from __future__ import annotations
 
 import csv
+import json
 import math
 from pathlib import Path
 from typing import Literal
@@ -30,7 +31,6 @@ from warpsph.errors import ConfigError
 from warpsph.io.export import read_run_frames
 from warpsph.metrics import dam_break_front, droplet_metrics, front_time_error, hydrostatic_error
 from warpsph.reference import FRONTS
-from warpsph.run import run_scene
 
 ERROR_OF = {"dam_break_front": "front_time_rms", "hydrostatic": "pressure_l2", "droplet": "asphericity"}
 
@@ -75,37 +75,42 @@ def measure(study: Study, scene, frames: list[dict]) -> dict[str, float]:
     return droplet_metrics(frames, scene)
 
 
-def run_study(path: Path, out_root: Path, progress: bool = False) -> list[dict]:
-    """Run every curve × value of a study, write its table and plots; returns the rows."""
+def run_study(path: Path, out_root: Path, progress: bool = False, workers: int = 1, dask: bool = False) -> list[dict]:
+    """Run every curve × value of a study through the batch executors, then measure each run and
+    write the study's table and plots; returns the rows."""
+    from pipelines.batch import execute
+
     study, scene_path = load_study(path)
     out = out_root / study.name
     ((key, values),) = study.vary.items()
-    rows = []
+    specs = []
     for curve, changes in study.curves.items():
         for value in values:
-            run = f"{curve}-{key.split('.')[-1]}{value:g}"
             overrides = {**study.set, **changes, key: value, "output.formats": ["npz"], "output.render": None}
             overrides.setdefault("output.fields", ["velocity", "density", "pressure"])
             scene = scene_for(scene_path, overrides)
-            manifest = run_scene(scene, out / run, progress=progress)
-            frames = read_run_frames(out / run)
-            metrics = measure(study, scene, frames)
-            rows.append(
-                {
-                    "run": run,
-                    "curve": curve,
-                    key: value,
-                    "particles": manifest["particles"],
-                    "steps": manifest["steps"],
-                    "wall_time_s": round(manifest["wall_time_s"], 3),
-                    "device": manifest["device"],
-                    "metric": ERROR_OF[study.metric],
-                    "error": metrics[ERROR_OF[study.metric]],
-                    **{k: v for k, v in metrics.items() if k != ERROR_OF[study.metric]},
-                }
-            )
-            if study.metric == "dam_break_front":
-                rows[-1]["_front"] = dam_break_front(frames, scene)
+            run = f"{curve}-{key.split('.')[-1]}{value:g}"
+            specs.append({"id": run, "params": {"curve": curve, key: value}, "scene": scene.model_dump(mode="json"),
+                          "out": str(out / run), "device": None})  # fmt: skip
+    records = execute(specs, study.name, workers, dask, progress=progress)
+    rows = []
+    for spec in specs:
+        record = records[spec["id"]]
+        if record["status"] != "completed":
+            raise ConfigError(f"{path}: run {spec['id']} {record['status']}: {record.get('diagnostic', '')}")
+        scene = scene_from_dict(spec["scene"], spec["id"])
+        frames = read_run_frames(Path(spec["out"]))
+        metrics = measure(study, scene, frames)
+        row = {
+            "run": spec["id"], **spec["params"], "particles": record["particles"], "steps": record["steps"],
+            "wall_time_s": record["wall_time_s"], "device": json.loads((Path(spec["out"]) / "manifest.json")
+                                                                     .read_text())["device"],
+            "metric": ERROR_OF[study.metric], "error": metrics[ERROR_OF[study.metric]],
+            **{k: v for k, v in metrics.items() if k != ERROR_OF[study.metric]},
+        }  # fmt: skip
+        if study.metric == "dam_break_front":
+            row["_front"] = dam_break_front(frames, scene)
+        rows.append(row)
     write_outputs(study, out, key, rows)
     return rows
 

@@ -1,0 +1,50 @@
+"""The accuracy study pipeline: runs through the batch executors, tables and plots written."""
+
+import csv
+import math
+from pathlib import Path
+
+from pipelines.study_accuracy import run_study
+
+ROOT = Path(__file__).parents[1]
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "study.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_hydrostatic_study_writes_table_and_work_precision_plot(tmp_path):
+    study = write(
+        tmp_path,
+        f"""name: tank
+scene: {ROOT / "configs" / "hydrostatic.yaml"}
+metric: hydrostatic
+set: {{time.end_time: 0.6, physics.gravity_ramp_time: 0.3}}
+curves: {{continuity: {{}}, summation: {{physics.density: summation}}}}
+vary: {{particles.spacing: [0.02, 0.0125]}}
+""",
+    )
+    rows = run_study(study, tmp_path / "out", workers=2)
+    assert len(rows) == 4 and all(math.isfinite(r["error"]) and r["error"] >= 0 for r in rows)
+    out = tmp_path / "out" / "tank"
+    with open(out / "study.csv") as f:
+        table = list(csv.DictReader(f))
+    assert {"run", "particles", "steps", "wall_time_s", "metric", "error"} <= set(table[0])
+    assert (out / "error_vs_time.png").stat().st_size > 10_000 and "| run |" in (out / "study.md").read_text()
+
+
+def test_dam_break_study_plots_the_front_over_the_experiments(tmp_path):
+    study = write(
+        tmp_path,
+        f"""name: front
+scene: {ROOT / "configs" / "stress" / "base.yaml"}
+metric: dam_break_front
+set: {{time.end_time: 0.2, time.fps: 100}}
+vary: {{particles.spacing: [0.0081]}}
+""",
+    )
+    (row,) = run_study(study, tmp_path / "out")
+    assert 0 < row["error"] < 0.5  # the front got past Z = 3.5 and is within 50 % of Martin & Moyce
+    assert (tmp_path / "out" / "front" / "front.png").stat().st_size > 10_000
