@@ -58,6 +58,9 @@ def check_backend() -> None:
     except subprocess.TimeoutExpired:
         probe = None
     if probe is None or probe.returncode != 0:
+        last = (probe.stderr.strip().splitlines() or [""])[-1] if probe is not None else "timed out"
+        if "ModuleNotFoundError" in last or "ImportError" in last:
+            raise RenderBackendError(f"off-screen rendering: pyvista/vtk cannot be imported ({last}); reinstall them")
         window = env.get("VTK_DEFAULT_OPENGL_WINDOW", "VTK's default")
         raise RenderBackendError(
             f"off-screen rendering: no OpenGL back end could be loaded (render window {window}); "
