@@ -19,9 +19,9 @@ import json
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from warpsph.config import apply_override, read_scene_yaml, read_yaml, scene_from_dict
+from warpsph.config import load_model, scene_from_dict, scene_with
 from warpsph.errors import ConfigError
 
 
@@ -64,20 +64,13 @@ def run_id(params: dict[str, object]) -> str:
 
 def expand(path: Path) -> tuple[Sweep, list[dict]]:
     """The sweep's runs, each validated as a scene (an unknown key path fails here, before any run)."""
-    try:
-        sweep = Sweep.model_validate(read_yaml(path))
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        raise ConfigError(f"{path}: {'.'.join(map(str, first['loc'])) or '<top>'}: {first['msg']}") from None
+    sweep = load_model(Sweep, path)
     base = (path.parent / sweep.base).resolve()
     if not base.is_file():
         raise ConfigError(f"{path}: base: {sweep.base} not found")
     runs = []
     for params in sweep.points():
-        data = read_scene_yaml(base)
-        for key, value in {**sweep.common, **params}.items():
-            apply_override(data, key.split("."), value)
-        scene = scene_from_dict(data, f"{path} (run {params})", base.parent)  # raises ConfigError
+        scene = scene_with(base, {**sweep.common, **params}, f"{path} (run {params})")  # raises ConfigError
         runs.append({"id": run_id(params), "params": params, "scene": scene.model_dump(mode="json")})
     return sweep, runs
 

@@ -24,9 +24,9 @@ import math
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
-from warpsph.config import apply_override, read_scene_yaml, read_yaml, scene_from_dict
+from warpsph.config import load_model, scene_from_dict, scene_with
 from warpsph.errors import ConfigError
 from warpsph.io.export import read_run_frames
 from warpsph.metrics import dam_break_front, droplet_metrics, front_time_error, hydrostatic_error
@@ -48,22 +48,11 @@ class Study(BaseModel):
 
 
 def load_study(path: Path) -> tuple[Study, Path]:
-    try:
-        study = Study.model_validate(read_yaml(path))
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        raise ConfigError(f"{path}: {'.'.join(map(str, first['loc']))}: {first['msg']}") from None
+    study = load_model(Study, path)
     scene = (path.parent / study.scene).resolve()
     if not scene.is_file():
         raise ConfigError(f"{path}: scene: {study.scene} not found")
     return study, scene
-
-
-def scene_for(scene_path: Path, overrides: dict[str, object]):
-    data = read_scene_yaml(scene_path)
-    for key, value in overrides.items():
-        apply_override(data, key.split("."), value)
-    return scene_from_dict(data, str(scene_path), scene_path.parent)
 
 
 def measure(study: Study, scene, frames: list[dict]) -> dict[str, float]:
@@ -88,7 +77,7 @@ def run_study(path: Path, out_root: Path, progress: bool = False, workers: int =
         for value in values:
             overrides = {**study.set, **changes, key: value, "output.formats": ["npz"], "output.render": None}
             overrides.setdefault("output.fields", ["velocity", "density", "pressure"])
-            scene = scene_for(scene_path, overrides)
+            scene = scene_with(scene_path, overrides)
             run = f"{curve}-{key.split('.')[-1]}{value:g}"
             specs.append({"id": run, "params": {"curve": curve, key: value}, "scene": scene.model_dump(mode="json"),
                           "out": str(out / run), "device": None})  # fmt: skip

@@ -435,6 +435,22 @@ def read_scene_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
     return deep_merge(read_scene_yaml(base_path, (*seen, base_path)), data)
 
 
+def load_model(model: type[BaseModel], path: Path) -> BaseModel:
+    """Read a YAML file into a pydantic model (a study, a sweep); errors are one line naming the key."""
+    try:
+        return model.model_validate(read_yaml(path))
+    except ValidationError as exc:
+        raise ConfigError(_format_error(exc, str(path))) from None
+
+
+def scene_with(path: Path, changes: dict[str, Any], source: str | None = None) -> Scene:
+    """The scene file at ``path`` with ``{"a.b": value}`` changes applied, validated."""
+    data = read_scene_yaml(path)
+    for key, value in changes.items():
+        apply_override(data, key.split("."), value)
+    return scene_from_dict(data, source or str(path), path.parent)
+
+
 def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
     """Read, override and validate a scene file. Raises :class:`ConfigError` with one line."""
     path = Path(path)
