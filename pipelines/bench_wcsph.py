@@ -23,8 +23,8 @@ import warp as wp
 import warp.examples.core.example_sph as reference
 
 from warpsph.config import scene_from_dict
+from warpsph.core.neighbors import HASH_GRID_DIM
 from warpsph.run import build_solver
-from warpsph.solvers.wcsph import HASH_GRID_DIM
 
 SPACING = 0.01  # m; support radius h = 2 × spacing
 
@@ -121,7 +121,7 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
         if ref is None:
             h = solver.params.support_radius
             ref = ReferenceSPH(solver.field("position"), h, solver.device)
-            neighbors = mean_neighbors(solver.x, h)
+            neighbors = mean_neighbors(solver.state.x, h)
             ref_s = timed(ref.substep, substeps, solver.device)
         ours_s = timed(lambda s=solver: s.substep(1.0), substeps, solver.device)
         rows.append(
@@ -130,7 +130,7 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
                 "warp": wp.__version__,
                 "case": label,
                 "particles": solver.count,
-                "boundary_particles": 0 if solver.boundary_x is None else len(solver.boundary_x),
+                "boundary_particles": 0 if solver.walls is None else len(solver.walls),
                 "neighbors": round(neighbors, 1),
                 "ms_per_substep": ours_s * 1e3,
                 "mps": solver.count / ours_s / 1e6,

@@ -45,14 +45,14 @@ def test_a_gate_at_rest_holds_the_column_that_runs_out_without_it():
 
 def test_gate_particles_move_at_their_velocity_from_their_start_time():
     solver = build_solver(dam_break(gate((0.0, 1.0, 0.0), start_time=0.01)))
-    first = solver.gates.first
-    before = solver.boundary_x.numpy()
+    first = solver.walls.gates.first
+    before = solver.walls.x.numpy()
     solver.advance_to(0.02)
     solver.substep(1.0)  # places the gates at the clock's time, then steps
     t = float(solver.clock.numpy()[0]) - float(solver.clock.numpy()[1])
-    after = solver.boundary_x.numpy()
+    after = solver.walls.x.numpy()
     np.testing.assert_array_equal(after[:first], before[:first])  # the container stays
-    shift = after[first:] - solver.gates.origin.numpy()
+    shift = after[first:] - solver.walls.gates.origin.numpy()
     np.testing.assert_allclose(shift[:, 1], t - 0.01, rtol=1e-4)
     np.testing.assert_array_equal(shift[:, [0, 2]], 0.0)
 

@@ -3,7 +3,7 @@
 import numpy as np
 
 from warpsph.config import scene_from_dict
-from warpsph.solvers.wcsph import WCSPHSolver
+from warpsph.core.driver import Simulation
 
 
 def cloud_scene(**physics):
@@ -28,7 +28,7 @@ def test_momentum_of_a_random_cloud_is_conserved():
     rng = np.random.default_rng(7)
     x = rng.uniform(0.0, 0.08, (1500, 3))
     v = rng.normal(0.0, 0.3, (1500, 3)) + [1.0, 0.0, 0.0]
-    solver = WCSPHSolver(scene, x, v)
+    solver = Simulation(scene, x, v)
     p0 = solver.field("velocity").astype(np.float64).sum(axis=0)
     for _ in range(150):
         solver.substep(1.0)

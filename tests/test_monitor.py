@@ -32,7 +32,7 @@ def test_injected_nan_is_caught_with_the_particle_id():
     v = solver.field("velocity")
     row = 17
     v[row] = [np.nan, 0.0, 0.0]
-    solver.v.assign(np.concatenate([v, solver.v.numpy()[solver.count :]]))
+    solver.state.v.assign(np.concatenate([v, solver.state.v.numpy()[solver.count :]]))
     with pytest.raises(
         SimulationDiverged, match=f"particle {solver.field('id')[row]}: position or velocity is not finite"
     ):
@@ -59,10 +59,10 @@ def test_energy_from_nowhere_is_caught_with_the_fastest_particle():
     v = solver.field("velocity")
     row = 5
     v[:] = [0.5, 0.0, 0.0]  # 0.125 J/kg: within the budget
-    solver.v.assign(v)
+    solver.state.v.assign(v)
     check()
     v[row] = [12.0, 0.0, 0.0]  # one particle: + 72 J/kg / 125 particles ≈ 0.58 J/kg > 0.5 × 0.5
-    solver.v.assign(v)
+    solver.state.v.assign(v)
     with pytest.raises(SimulationDiverged, match=f"particle {solver.field('id')[row]} .*mechanical energy grew"):
         check()
 

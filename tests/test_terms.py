@@ -6,7 +6,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.config import scene_from_dict
-from warpsph.solvers.wcsph import WCSPHSolver
+from warpsph.core.driver import Simulation
 
 
 def scene(**physics):
@@ -29,25 +29,25 @@ def generated_source(kernel: wp.Kernel) -> str:
     return files[0].read_text()
 
 
-def stepped(solver: WCSPHSolver) -> WCSPHSolver:
+def stepped(solver: Simulation) -> Simulation:
     solver.substep(1.0)
     return solver
 
 
-def make(s) -> WCSPHSolver:
+def make(s) -> Simulation:
     x = np.random.default_rng(0).uniform(0, 0.05, (200, 3))
-    return stepped(WCSPHSolver(s, x, np.zeros_like(x)))
+    return stepped(Simulation(s, x, np.zeros_like(x)))
 
 
 def test_surface_tension_off_compiles_no_surface_tension_and_allocates_no_normals():
     plain = make(scene())
-    assert plain.normal is None and plain.boundary_x is None
-    source = generated_source(plain._accelerations)
+    assert plain.state.normal is None and plain.walls is None
+    source = generated_source(plain.scheme._accelerations)
     assert "surface_tension_acceleration" not in source
     assert "viscosity_acceleration" not in source
 
     tension = make(scene(surface_tension={"coefficient": 0.1}, viscosity=0.01))
-    assert tension.normal is not None and tension.normal.shape == (200,)
-    source = generated_source(tension._accelerations)
+    assert tension.state.normal is not None and tension.state.normal.shape == (200,)
+    source = generated_source(tension.scheme._accelerations)
     assert "surface_tension_acceleration" in source and "viscosity_acceleration" in source
-    assert plain._accelerations is not tension._accelerations
+    assert plain.scheme._accelerations is not tension.scheme._accelerations

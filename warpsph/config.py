@@ -341,6 +341,11 @@ class Scene(_Model):
     emitters: list[Emitter] = []
     container: Container | None = None
     gates: list[Gate] = []
+    periodic: tuple[Literal["x", "y", "z"], ...] = ()
+    """Axes along which the box container repeats: its walls across them are left out, and a
+    particle leaving through one face enters through the other (e.g. ``[z]`` for a quasi-2-D slab,
+    without the front and back walls that slow it). The box must be axis-aligned and a whole
+    number of particle spacings long along them."""
     physics: Physics = Physics()
     time: Time
     color: Color | None = Color()
@@ -381,6 +386,8 @@ class Scene(_Model):
                 f"gates.{thin[0]}: thinner than the support radius {self.particles.support_radius:g} m; "
                 "make it at least that thick"
             )
+        if self.periodic:
+            self._check_periodic()
         if not self.fluid_blocks and not self.emitters:
             raise ValueError("the scene has no fluid: add fluid_blocks or emitters")
         if self.container is not None and self.container.type != "mesh":
@@ -388,6 +395,21 @@ class Scene(_Model):
             if inner_width(self.container) < h:
                 raise ValueError(f"container is narrower than the support radius {h:g} m somewhere")
         return self
+
+    def _check_periodic(self) -> None:
+        c, dx = self.container, self.particles.spacing
+        if c is None or c.type != "box" or any(c.rotation_deg):
+            raise ValueError("periodic: needs an axis-aligned box container (type: box, no rotation_deg)")
+        if len(set(self.periodic)) != len(self.periodic):
+            raise ValueError("periodic: an axis is listed twice")
+        for axis in self.periodic:
+            k = "xyz".index(axis)
+            cells = c.scale * (c.max[k] - c.min[k]) / dx
+            if abs(cells - round(cells)) > 1e-6 * cells:
+                raise ValueError(
+                    f"periodic: the container is {cells:.4g} particle spacings long along {axis}; make "
+                    f"container.max[{k}] − container.min[{k}] a whole multiple of particles.spacing"
+                )
 
     def fluid_extent(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Bounds (m) of where the fluid starts: the blocks' corners and the emitters' nozzles."""

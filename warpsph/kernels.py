@@ -1,8 +1,10 @@
 """Smoothing kernels with compact support h, normalised for 3D (∫W dV = 1).
 
 Müller, Charypar & Gross 2003, "Particle-Based Fluid Simulation for Interactive Applications"
-(SCA 2003): poly6 (eq. 20) for density, the gradient of spiky (eq. 21) for pressure, the Laplacian
-of the viscosity kernel (eq. 22). Akinci, Akinci & Teschner 2013, "Versatile Surface Tension and
+(SCA 2003): poly6 (eq. 20) and its gradient, used here for the wall-pressure weights and the surface
+normals; spiky (eq. 21) and its gradient for density and pressure (Müller uses poly6 for density,
+but a poly6 density with a spiky pressure gradient is not energy-consistent, see the solver); the
+Laplacian of the viscosity kernel (eq. 22). Akinci, Akinci & Teschner 2013, "Versatile Surface Tension and
 Adhesion for SPH Fluids" (ACM TOG 32(6)): cohesion spline C (eq. 2).
 
 Arguments: ``r_ij = x_i − x_j`` (m), ``r = |r_ij|`` (m), ``h`` the support radius (m).
@@ -18,12 +20,26 @@ PI = wp.constant(math.pi)
 
 
 @wp.func
+def pow6(h: float):
+    """h⁶ by multiplication (wp.pow is a library call, and kernels evaluate this for every pair)."""
+    h3 = h * h * h
+    return h3 * h3
+
+
+@wp.func
+def pow9(h: float):
+    """h⁹ by multiplication."""
+    h3 = h * h * h
+    return h3 * h3 * h3
+
+
+@wp.func
 def poly6(r2: float, h: float):
     """Müller 2003 eq. 20: W = 315/(64π h⁹) (h² − r²)³ for r ≤ h; takes r² (m²)."""
     if r2 >= h * h:
         return 0.0
     d = h * h - r2
-    return 315.0 / (64.0 * PI * wp.pow(h, 9.0)) * d * d * d
+    return 315.0 / (64.0 * PI * pow9(h)) * d * d * d
 
 
 @wp.func
@@ -32,7 +48,7 @@ def poly6_gradient(r_ij: wp.vec3, r2: float, h: float):
     if r2 >= h * h:
         return wp.vec3(0.0)
     d = h * h - r2
-    return (-945.0 / (32.0 * PI * wp.pow(h, 9.0)) * d * d) * r_ij
+    return (-945.0 / (32.0 * PI * pow9(h)) * d * d) * r_ij
 
 
 @wp.func
@@ -41,7 +57,7 @@ def spiky(r: float, h: float):
     if r >= h:
         return 0.0
     d = h - r
-    return 15.0 / (PI * wp.pow(h, 6.0)) * d * d * d
+    return 15.0 / (PI * pow6(h)) * d * d * d
 
 
 @wp.func
@@ -53,7 +69,7 @@ def spiky_gradient(r_ij: wp.vec3, r: float, h: float):
     if r >= h or r < 1.0e-9 * h:
         return wp.vec3(0.0)
     d = h - r
-    return (-45.0 / (PI * wp.pow(h, 6.0)) * d * d / r) * r_ij
+    return (-45.0 / (PI * pow6(h)) * d * d / r) * r_ij
 
 
 @wp.func
@@ -61,7 +77,7 @@ def viscosity_laplacian(r: float, h: float):
     """Laplacian of Müller 2003 eq. 22: ∇²W = 45/(π h⁶)(h − r) for r ≤ h."""
     if r >= h:
         return 0.0
-    return 45.0 / (PI * wp.pow(h, 6.0)) * (h - r)
+    return 45.0 / (PI * pow6(h)) * (h - r)
 
 
 @wp.func
@@ -71,8 +87,8 @@ def cohesion_spline(r: float, h: float):
         return 0.0
     c = (h - r) * (h - r) * (h - r) * r * r * r
     if 2.0 * r <= h:
-        c = 2.0 * c - wp.pow(h, 6.0) / 64.0
-    return 32.0 / (PI * wp.pow(h, 9.0)) * c
+        c = 2.0 * c - pow6(h) / 64.0
+    return 32.0 / (PI * pow9(h)) * c
 
 
 def cohesion_volume_integral() -> float:

@@ -8,7 +8,7 @@ Criteria, in the order they are tested:
 - ``cfl``: the Courant number Δt (c + |v|max)/Δx of the last substep is above ``monitor.max_courant``
   (only a fixed ``time.dt`` can get there: the adaptive step keeps it at ``time.cfl``);
 - ``density``: more than ``monitor.max_fraction`` of the particles are over ``max_density_ratio`` ρ0;
-- ``kinetic_energy``: the specific mechanical energy ē = mean(½|v|² + |g| height) grew by more than
+- ``mechanical_energy``: the specific mechanical energy ē = mean(½|v|² + |g| height) grew by more than
   ``max_energy_gain`` × (|ē0| + ½(0.1 c)²) since the start, i.e. energy appeared from nowhere: the
   only budget is the initial energy plus the kinetic energy of the fluid moving at Mach 0.1 (what
   weakly compressible SPH can represent; surface tension's energy is far below it). Emitters are a
@@ -24,11 +24,11 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
+from warpsph.core.boundaries import Domain, outside
 from warpsph.errors import SimulationDiverged
-from warpsph.solvers.wcsph import outside
 
 NO_PARTICLE = wp.constant(2**31 - 1)
-DEVIATION, ENERGY, MAX_SPEED2 = 0, 1, 2  # slots of the float sums
+DEVIATION_SUM, ENERGY_SUM, PEAK_SPEED2 = 0, 1, 2  # slots of the monitor's own sums (not timestep's stats)
 
 
 @wp.kernel(enable_backward=False)
@@ -40,8 +40,7 @@ def diagnose(
     max_density: float,
     gravity: wp.vec3,
     origin: wp.vec3,
-    domain_lo: wp.vec3,
-    domain_hi: wp.vec3,
+    domain: Domain,
     first_bad: wp.array(dtype=int),
     counts: wp.array(dtype=int),
     sums: wp.array(dtype=float),
@@ -55,16 +54,16 @@ def diagnose(
     if not (wp.isfinite(xi) and wp.isfinite(vi)):
         wp.atomic_min(first_bad, 0, i)
         return
-    if outside(xi, domain_lo, domain_hi):
+    if outside(xi, domain):
         wp.atomic_min(first_bad, 1, i)
         wp.atomic_add(counts, 1, 1)
         return
     if density[i] > max_density:
         wp.atomic_add(counts, 0, 1)
     speed2 = wp.dot(vi, vi)
-    wp.atomic_add(sums, DEVIATION, wp.abs(density[i] / rest_density - 1.0))
-    wp.atomic_add(sums, ENERGY, 0.5 * speed2 - wp.dot(gravity, xi - origin))
-    wp.atomic_max(sums, MAX_SPEED2, speed2)
+    wp.atomic_add(sums, DEVIATION_SUM, wp.abs(density[i] / rest_density - 1.0))
+    wp.atomic_add(sums, ENERGY_SUM, 0.5 * speed2 - wp.dot(gravity, xi - origin))
+    wp.atomic_max(sums, PEAK_SPEED2, speed2)
 
 
 class HealthMonitor:
@@ -74,8 +73,7 @@ class HealthMonitor:
     def __init__(self, solver):
         self.solver = solver
         self.config = solver.scene.monitor
-        container = getattr(solver, "container", None)
-        self.origin = np.zeros(3) if container is None else np.asarray(container.bounds()[0])
+        self.origin = solver.origin  # where potential energy is zero (m)
         self.out = 0  # particles out of the domain at the last check
         self.deviation = 0.0  # mean |ρ/ρ0 − 1| over the particles inside, at the last check
         # Full gravity even while it is ramped on: the ramp only lowers what gravity can release.
@@ -89,7 +87,8 @@ class HealthMonitor:
 
     def __call__(self) -> float:
         solver = self.solver
-        n = solver.count
+        state = solver.state
+        n = state.count
         if n == 0:
             return 0.0
         cfg, rho0 = self.config, solver.params.rest_density
@@ -99,8 +98,8 @@ class HealthMonitor:
         wp.launch(
             diagnose,
             n,
-            inputs=(solver.x, solver.v, solver.density, rho0, cfg.max_density_ratio * rho0, wp.vec3(*self.gravity),
-                    wp.vec3(*self.origin), *solver.domain),
+            inputs=(state.x, state.v, state.density, rho0, cfg.max_density_ratio * rho0, wp.vec3(*self.gravity),
+                    wp.vec3(*self.origin), solver.domain),
             outputs=(self.first_bad, self.counts, self.sums),
             device=solver.device,
         )  # fmt: skip
@@ -109,9 +108,9 @@ class HealthMonitor:
         deviation, energy, max_speed2 = (float(s) for s in self.sums.numpy())
         inside = max(n - self.out, 1)
         energy /= inside
-        t, last_dt = (float(c) for c in solver.clock.numpy())
+        t, last_dt = (float(c) for c in solver.clock.numpy()[:2])
         where = f"at step {solver.steps}, t = {t:.6g} s"
-        ids = solver.ids
+        ids = state.ids
         if non_finite != NO_PARTICLE:
             raise SimulationDiverged(
                 "non_finite",
@@ -168,7 +167,7 @@ class HealthMonitor:
         gain = energy - self.energy0
         if gain > self.config.max_energy_gain * budget:
             raise SimulationDiverged(
-                "kinetic_energy",
+                "mechanical_energy",
                 f"particle {self.fastest()} (|v| = {np.sqrt(max_speed2):.3g} m/s): mechanical energy grew by "
                 f"{gain:.3g} J/kg, {gain / budget:.3g}× the budget {budget:.3g} J/kg (start + Mach 0.1) with no source "
                 f"{where}; remedy: lower time.cfl or time.max_dt, or raise physics.artificial_viscosity",

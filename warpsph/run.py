@@ -16,6 +16,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 import warpsph
 from warpsph.color import color_centre, position_color_kernel, velocity_color_kernel
 from warpsph.config import Scene, frame_count
+from warpsph.core.driver import Simulation
 from warpsph.device import resolve_device
 from warpsph.errors import ConfigError, OutputError, SimulationDiverged
 from warpsph.forces.pressure import hydrostatic_density
@@ -25,7 +26,6 @@ from warpsph.io.sinks import wants_sinks
 from warpsph.io.writer import open_writer
 from warpsph.monitor import HealthMonitor
 from warpsph.shapes import ContainerGeometry
-from warpsph.solvers.wcsph import WCSPHSolver
 from warpsph.timestep import time_step_warnings
 
 
@@ -50,7 +50,7 @@ def initial_particles(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return np.concatenate(positions), np.concatenate(velocities), np.concatenate(densities)
 
 
-def build_solver(scene: Scene, device: str | None = None) -> WCSPHSolver:
+def build_solver(scene: Scene, device: str | None = None) -> Simulation:
     """Sample the fluid and the container and set up the solver on ``device`` (default the scene's).
 
     Raises :class:`ConfigError` for a scene without fluid particles or with fluid outside its container.
@@ -60,7 +60,7 @@ def build_solver(scene: Scene, device: str | None = None) -> WCSPHSolver:
         raise ConfigError("fluid_blocks: no block holds a particle at this spacing; enlarge a block or add an emitter")
     container = None
     if scene.container is not None:
-        container = ContainerGeometry(scene.container)
+        container = ContainerGeometry(scene.container, tuple("xyz".index(a) for a in scene.periodic))
         phi = container.distance(positions) if len(positions) else np.zeros(0)
         outside = np.flatnonzero(phi > 0.0)
         if len(outside):
@@ -70,16 +70,16 @@ def build_solver(scene: Scene, device: str | None = None) -> WCSPHSolver:
             )
         inside = phi < -0.25 * scene.particles.spacing  # none in the wall's first half layer
         positions, velocities, densities = positions[inside], velocities[inside], densities[inside]
-    return WCSPHSolver(scene, positions, velocities, container, device, densities)
+    return Simulation(scene, positions, velocities, container, device, densities)
 
 
-def host_copy(solver: WCSPHSolver, name: str) -> np.ndarray:
+def host_copy(solver: Simulation, name: str) -> np.ndarray:
     """A field as a host array that later substeps leave alone (from a GPU, the transfer is the copy)."""
     field = solver.field(name)
     return field if solver.device.is_cuda else field.copy()
 
 
-def frame_fields(solver: WCSPHSolver, scene: Scene, out: int = 0) -> dict[str, np.ndarray]:
+def frame_fields(solver: Simulation, scene: Scene, out: int = 0) -> dict[str, np.ndarray]:
     """Copies of position, id and the fields the scene asks for, of the particles inside the
     domain (not the ``out`` ones the monitor counted); nothing else is computed."""
     fields = {"position": host_copy(solver, "position"), "id": host_copy(solver, "id")}
@@ -97,15 +97,15 @@ def frame_fields(solver: WCSPHSolver, scene: Scene, out: int = 0) -> dict[str, n
     return fields
 
 
-def particle_colors(solver: WCSPHSolver, scene: Scene) -> np.ndarray:
+def particle_colors(solver: Simulation, scene: Scene) -> np.ndarray:
     """RGB in [0, 1] of every particle by the paper's Algorithm 1 (Wang 2023)."""
     color = scene.color
     rgb = wp.empty(solver.count, dtype=wp.vec3, device=solver.device)
     if color.space == "velocity":
-        wp.launch(velocity_color_kernel, solver.count, inputs=(solver.v, color.scale, color.exponent, rgb))
+        wp.launch(velocity_color_kernel, solver.count, inputs=(solver.state.v, color.scale, color.exponent, rgb))
     else:
         centre = color_centre(scene, solver.field("position"))
-        inputs = (solver.x, wp.vec3(*centre), color.scale, color.exponent, rgb)
+        inputs = (solver.state.x, wp.vec3(*centre), color.scale, color.exponent, rgb)
         wp.launch(position_color_kernel, solver.count, inputs=inputs)
     return rgb.numpy()
 
@@ -159,7 +159,8 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
         "scene_sha256": scene.digest(),
         "status": "running",
         "particles": solver.count,
-        "boundary_particles": 0 if solver.boundary_x is None else len(solver.boundary_x),
+        "boundary_particles": 0 if solver.walls is None else len(solver.walls),
+        "scheme": solver.scheme.name,
         "device": str(solver.device.name),
         "device_alias": solver.device.alias,
         "versions": versions(),

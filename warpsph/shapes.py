@@ -160,8 +160,9 @@ def half_profile(c: Container) -> list[tuple[float, float]]:
 class ContainerGeometry:
     """A container's signed distance, wall sampling and surface mesh, from its scene entry."""
 
-    def __init__(self, container: Container):
+    def __init__(self, container: Container, periodic: tuple[int, ...] = ()):
         self.config = container
+        self.periodic = periodic  # axes along which a box is unbounded (its walls there are left out)
         self.rotation = rotation_matrix(container.rotation_deg)
         self.translation = np.asarray(container.position, dtype=float)
         self.scale = container.scale
@@ -202,8 +203,10 @@ class ContainerGeometry:
         shape.open_top = int(c.open_top)
         shape.top = float(self.top)
         shape.max_distance = 2.0 * size
-        shape.box_lo = wp.vec3(*self.local_lo)
-        shape.box_hi = wp.vec3(*(self.local_hi + np.array([0.0, above, 0.0])))
+        unbounded = np.zeros(3)
+        unbounded[list(self.periodic)] = 10.0 * size  # periodic axes: no walls across them
+        shape.box_lo = wp.vec3(*(self.local_lo - unbounded))
+        shape.box_hi = wp.vec3(*(self.local_hi + unbounded + np.array([0.0, above, 0.0])))
         profile = np.zeros((1, 2))
         if self.kind == REVOLUTION:
             right = [(rho, y) for rho, y in self.half if rho > 0.0]
@@ -233,13 +236,16 @@ class ContainerGeometry:
         return out.numpy()
 
     def sample_walls(self, spacing: float, support_radius: float) -> np.ndarray:
-        """Boundary particles (n, 3): lattice points of the local frame inside the wall shell."""
+        """Boundary particles (n, 3): lattice points of the local frame inside the wall shell; along
+        a periodic axis, the fluid's lattice points of one period."""
         layers = math.ceil(support_radius / spacing)
         step = spacing / self.scale
         pad = (layers + 1) * step
         axes = [
-            lo + (np.arange(math.floor(-pad / step), math.ceil((hi - lo + pad) / step) + 1) + 0.5) * step
-            for lo, hi in zip(self.local_lo, self.local_hi)
+            lo + (np.arange(0, round((hi - lo) / step)) + 0.5) * step
+            if axis in self.periodic
+            else lo + (np.arange(math.floor(-pad / step), math.ceil((hi - lo + pad) / step) + 1) + 0.5) * step
+            for axis, (lo, hi) in enumerate(zip(self.local_lo, self.local_hi))
         ]
         local = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
         world = self.to_world(local).astype(np.float32)

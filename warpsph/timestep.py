@@ -17,6 +17,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.config import Scene
+from warpsph.core.neighbors import record_travel
 from warpsph.kernels import cohesion_volume_integral
 
 MAX_SPEED2 = wp.constant(0)  # stats[0]: max |v|² (m²/s²) written by the integrator
@@ -66,9 +67,16 @@ def stable_time_step(max_speed: float, max_accel: float, limits: TimeStepLimits)
 
 @wp.kernel(enable_backward=False)
 def choose_time_step(
-    stats: wp.array(dtype=float), clock: wp.array(dtype=wp.float64), frame_end: wp.float64, limits: TimeStepLimits
+    stats: wp.array(dtype=float),
+    clock: wp.array(dtype=wp.float64),
+    limits: TimeStepLimits,
+    motion: wp.array(dtype=float),
+    stale: wp.array(dtype=int),
 ):
-    """clock = (t, Δt): sets Δt for this substep, advances t, and clears the max reductions."""
+    """clock = (t, Δt, t_end): sets Δt for this substep so that t does not pass t_end (read from the
+    device, so a captured chunk of substeps serves every frame), advances t, adds the step's
+    farthest move to the neighbour lists' travel, and clears the max reductions."""
+    frame_end = clock[2]
     dt = limits.fixed_dt
     if dt <= 0.0:
         dt = stable_time_step(wp.sqrt(stats[MAX_SPEED2]), wp.sqrt(stats[MAX_ACCEL2]), limits)
@@ -81,6 +89,7 @@ def choose_time_step(
         t = t + wp.float64(dt)
     clock[0] = t
     clock[1] = wp.float64(dt)
+    record_travel(motion, stale, wp.sqrt(stats[MAX_SPEED2]), wp.sqrt(stats[MAX_ACCEL2]), dt)
     stats[MAX_SPEED2] = 0.0
     stats[MAX_ACCEL2] = 0.0
 

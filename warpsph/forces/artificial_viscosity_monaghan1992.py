@@ -1,6 +1,7 @@
 """Monaghan 1992, "Smoothed particle hydrodynamics" (ARA&A 30:543), eq. 4.1–4.2: artificial
 viscosity, which damps the acoustic oscillations of weakly compressible SPH (only approaching
-pairs are affected). α ≈ 0.01–0.1; the equivalent kinematic viscosity is ν ≈ α h_s c / 8.
+pairs are affected). α ≈ 0.01–0.1; the equivalent kinematic viscosity is ν ≈ α h_s c / 10 in 3-D
+(α h_s c / 8 in 2-D).
 """
 
 import warp as wp

@@ -1,0 +1,152 @@
+"""Accelerations of the fluid particles from their neighbour lists: gravity, the non-pressure terms
+(Müller viscosity, Monaghan artificial viscosity, Akinci 2013 surface tension, Akinci 2012 wall
+friction) and, for a scheme whose pressure is known before the step (WCSPH), the symmetric
+pressure force against fluid and walls in the same pass. A scheme that solves for its pressure
+(DFSPH) takes the non-pressure part alone.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import warp as wp
+
+from warpsph.core.neighbors import Neighbors, fluid_end, minimum_image, wall_end
+from warpsph.core.terms import SphParams, Terms, ramped_gravity, record_max
+from warpsph.forces.artificial_viscosity_monaghan1992 import artificial_viscosity_acceleration
+from warpsph.forces.pressure import pressure_acceleration
+from warpsph.forces.surface_tension_akinci2013 import surface_normal_term, surface_tension_acceleration
+from warpsph.forces.viscosity_mueller2003 import viscosity_acceleration
+from warpsph.kernels import spiky_gradient, viscosity_laplacian
+from warpsph.timestep import MAX_ACCEL2
+
+
+@functools.cache
+def normals_kernel(periodic: bool) -> wp.Kernel:
+    """Akinci 2013 eq. 3: n_i = h Σ_j m_j/ρ_j ∇W_ij (points into the fluid, |n| ~ 1 at the surface)."""
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def surface_normals(
+        nbrs: Neighbors,
+        x: wp.array(dtype=wp.vec3),
+        density: wp.array(dtype=float),
+        params: SphParams,
+        normal: wp.array(dtype=wp.vec3),
+    ):
+        i = wp.tid()
+        xi = x[i]
+        h = params.support_radius
+        n = wp.vec3(0.0)
+        for s in range(nbrs.first[i] - nbrs.count[i], fluid_end(nbrs, i)):
+            j = nbrs.index[s]
+            d = xi - x[j]
+            if wp.static(periodic):
+                d = minimum_image(d, nbrs.period)
+            r2 = wp.dot(d, d)
+            if r2 < h * h:
+                n += surface_normal_term(d, r2, h, params.mass, density[j])
+        normal[i] = n
+
+    return surface_normals
+
+
+@functools.cache
+def acceleration_kernel(terms: Terms, with_pressure: bool) -> wp.Kernel:
+    """a_i = g + (pressure) + (viscosity) + (artificial viscosity) + (surface tension) + (walls), m/s².
+
+    Wall pressure p_b is Adami 2012 eq. 27, accumulated by the scheme's density pass into
+    ``wall_sums`` = (Σ_f (p_f + ρ_f g·r_bf) W_bf, Σ_f W_bf) for the walls fluid touches.
+    """
+    viscous, artificial, tension, surface_only = (
+        terms.viscosity,
+        terms.artificial_viscosity,
+        terms.surface_tension,
+        terms.surface_only,
+    )
+    boundary, friction, periodic = terms.boundary, terms.wall_friction, terms.periodic
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def accelerations(
+        nbrs: Neighbors,
+        x: wp.array(dtype=wp.vec3),
+        v: wp.array(dtype=wp.vec3),
+        density: wp.array(dtype=float),
+        pressure: wp.array(dtype=float),
+        normal: wp.array(dtype=wp.vec3),
+        wall_x: wp.array(dtype=wp.vec3),
+        wall_v: wp.array(dtype=wp.vec3),
+        wall_psi: wp.array(dtype=float),
+        wall_sums: wp.array(dtype=wp.vec2),
+        params: SphParams,
+        clock: wp.array(dtype=wp.float64),
+        accel: wp.array(dtype=wp.vec3),
+        stats: wp.array(dtype=float),
+    ):
+        i = wp.tid()
+        xi = x[i]
+        vi = v[i]
+        rho_i = density[i]
+        p_i = float(0.0)
+        if wp.static(with_pressure):
+            p_i = pressure[i]
+        h = params.support_radius
+        a = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
+        tension_on = bool(False)
+        n_i = wp.vec3(0.0)
+        if wp.static(tension):
+            n_i = normal[i]
+            tension_on = True
+            if wp.static(surface_only):
+                tension_on = wp.length(n_i) > params.surface_threshold
+        for s in range(nbrs.first[i] - nbrs.count[i], fluid_end(nbrs, i)):
+            j = nbrs.index[s]
+            d = xi - x[j]
+            if wp.static(periodic):
+                d = minimum_image(d, nbrs.period)
+            r2 = wp.dot(d, d)
+            if r2 < h * h:
+                r = wp.sqrt(r2)
+                rho_j = density[j]
+                v_j = v[j]
+                grad_w = params.gradient_scale * spiky_gradient(d, r, h)
+                if wp.static(with_pressure):
+                    a += pressure_acceleration(params.mass, p_i, rho_i, pressure[j], rho_j, grad_w)
+                if wp.static(viscous):
+                    a += viscosity_acceleration(
+                        params.viscosity, params.mass, rho_i, rho_j, vi, v_j, viscosity_laplacian(r, h)
+                    )
+                if wp.static(artificial):
+                    a += artificial_viscosity_acceleration(
+                        params.artificial_viscosity, params.sound_speed, 0.5 * h,
+                        params.mass, rho_i, rho_j, d, vi - v_j, grad_w,
+                    )  # fmt: skip
+                if wp.static(tension):
+                    if tension_on:
+                        a += surface_tension_acceleration(
+                            params.surface_tension, params.rest_density, params.mass,
+                            rho_i, rho_j, d, r, n_i, normal[j], h,
+                        )  # fmt: skip
+        if wp.static(boundary):
+            for s in range(nbrs.wall_first[i] - nbrs.wall_count[i], wall_end(nbrs, i)):
+                b = nbrs.wall_index[s]
+                d = xi - wall_x[b]
+                if wp.static(periodic):
+                    d = minimum_image(d, nbrs.period)
+                r2 = wp.dot(d, d)
+                if r2 < h * h:
+                    grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
+                    if wp.static(with_pressure):
+                        sums = wall_sums[b]
+                        p_b = float(0.0)
+                        if sums[1] > 0.0:
+                            p_b = wp.max(sums[0] / sums[1], 0.0)
+                        a += pressure_acceleration(wall_psi[b], p_i, rho_i, p_b, params.rest_density, grad_w)
+                    if wp.static(friction):
+                        a += artificial_viscosity_acceleration(
+                            params.wall_friction, params.sound_speed, 0.5 * h,
+                            wall_psi[b], rho_i, params.rest_density, d, vi - wall_v[b], grad_w,
+                        )  # fmt: skip
+        accel[i] = a
+        record_max(stats, MAX_ACCEL2, wp.dot(a, a))
+
+    return accelerations

@@ -1,0 +1,264 @@
+"""The driver: one simulation on one Warp device, run in chunks of substeps.
+
+A substep is the same for every scheme: place the gates → build the neighbour lists and gather
+the state in cell order → the scheme's accelerations → time step (on the device) → integrate.
+The simulated clock (t, Δt, t_end) stays on the device; the host reads it once per chunk of at
+most ``MAX_CHUNK`` substeps, when emitters release their layers and the monitor runs. On a GPU
+a chunk is a captured CUDA graph (one launch for up to 64 substeps; the frame's end is read from
+device memory, so the same graph serves every frame).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from warpsph.config import Scene
+from warpsph.core.boundaries import Walls, make_domain, periods
+from warpsph.core.emitters import EmitterSchedule
+from warpsph.core.integration import integrate_kernel
+from warpsph.core.neighbors import GridLayout, NeighborSearch
+from warpsph.core.state import ParticleState
+from warpsph.core.terms import Terms, make_params, sound_speed
+from warpsph.device import resolve_device
+from warpsph.schemes.wcsph import WCSPH
+from warpsph.shapes import ContainerGeometry, Shape
+from warpsph.timestep import TimeStepLimits, choose_time_step
+
+MAX_CHUNK = 64
+GRAPH_SIZES = (64, 16, 4, 1)  # substeps per captured graph
+
+
+@dataclass
+class WallArrays:
+    """What the scheme's kernels read of the walls (placeholders of one row without walls)."""
+
+    x: wp.array
+    v: wp.array
+    psi: wp.array
+    sums: wp.array
+
+
+class Simulation:
+    """State, neighbours, walls, domain, clock and emitters of one run, advanced by a scheme."""
+
+    def __init__(
+        self,
+        scene: Scene,
+        positions: np.ndarray,
+        velocities: np.ndarray,
+        container: ContainerGeometry | None = None,
+        device: str | None = None,
+        densities: np.ndarray | None = None,
+    ):
+        self.scene = scene
+        self.device = wp.get_device(resolve_device(device or scene.device))
+        self.terms = Terms.from_scene(scene)
+        self.params = make_params(scene)
+        self.scheme = WCSPH(self.terms)
+        spacing, h = scene.particles.spacing, scene.particles.support_radius
+        self.emitters = [EmitterSchedule.from_emitter(e, spacing) for e in scene.emitters]
+        capacity = len(positions) + sum(e.reserve for e in self.emitters)
+        rho0 = self.params.rest_density
+        densities = np.full(len(positions), rho0) if densities is None else np.asarray(densities, dtype=float)
+        if container is None:
+            layout = GridLayout.for_scene(h, {})
+        else:
+            lo, hi = container.bounds()
+            layout = GridLayout.for_scene(h, periods(scene), np.subtract(hi, lo))
+        with wp.ScopedDevice(self.device):
+            # Start at rest density (or the blocks' hydrostatic density): the continuity equation then
+            # keeps free-surface particles from being under-dense (a summation density would make them so).
+            self.state = ParticleState(
+                positions, velocities, densities, capacity, self.device, normals=self.terms.surface_tension
+            )
+            speed2 = float((velocities**2).sum(axis=1).max()) if len(positions) else 0.0
+            speed2 = max([speed2] + [float(e.velocity @ e.velocity) for e in self.emitters])
+            self.stats = wp.array([speed2, 0.0], dtype=float)
+            self.clock = wp.zeros(3, dtype=wp.float64)  # t, Δt, t_end (s)
+            self.walls = None
+            self.shape, self.wall_thickness = Shape(), 0.0
+            if container is not None:
+                self.walls = Walls(scene, container, self.params.mass, layout, self.device)
+                self.shape, self.wall_thickness = self.walls.shape, self.walls.thickness
+                self.walls_view = WallArrays(self.walls.x, self.walls.v, self.walls.psi, self.walls.sums)
+            else:
+                one = (wp.zeros(1, dtype=wp.vec3), wp.zeros(1, dtype=wp.vec3), wp.zeros(1, dtype=float))
+                self.walls_view = WallArrays(*one, wp.zeros(1, dtype=wp.vec2))
+            gate_speed = max((float(np.linalg.norm(g.velocity)) for g in scene.gates), default=0.0)
+            self.neighbors = NeighborSearch(layout, h, capacity, self.device, gate_speed)
+        self.domain, self.domain_box = make_domain(scene, container)
+        self.origin = np.zeros(3) if container is None else np.asarray(container.bounds()[0])
+        self.limits = TimeStepLimits.from_scene(scene, sound_speed(scene))
+        self._integrate = integrate_kernel(container is not None, self.terms.periodic)
+        self.steps = 0
+        self.emitted = 0
+        self.next_id = self.state.count
+        self._last_dt = self.limits.max_dt
+        self._graphs: dict[int, wp.Graph] = {}
+        self._graph_key: tuple | None = None
+        self._pairs_at: tuple[int, tuple[int, int]] | None = None  # (count, pairs) of the last build read
+        self._size_lists()
+
+    # -- what the run and the monitor read ---------------------------------------------------
+    @property
+    def count(self) -> int:
+        return self.state.count
+
+    @property
+    def capacity(self) -> int:
+        return self.state.capacity
+
+    @property
+    def time(self) -> float:
+        """Simulated time (s); reading it synchronises with the device."""
+        return float(self.clock.numpy()[0])
+
+    def field(self, name: str) -> np.ndarray:
+        """A per-particle field of the active particles as a host array: position, velocity,
+        density, pressure, acceleration, id. Rows are reordered by grid cell every substep; ``id``
+        says which particle each row is."""
+        return self.state.field(name)
+
+    # -- substeps ----------------------------------------------------------------------------
+    def substep(self, frame_end: float) -> None:
+        """One step, its Δt limited so that the clock does not pass ``frame_end`` (s)."""
+        self._set_end(frame_end)
+        self._chunk(1)
+
+    def _chunk(self, substeps: int) -> None:
+        """``substeps`` substeps from a saved start: a chunk whose neighbour lists overflowed (a
+        jet that reached a wall, particles that piled up) is redone with larger lists, so lists
+        never cut a pair."""
+        if self.state.count == 0:
+            return
+        self._size_lists()
+        small = (self.clock, self.stats, self.neighbors.motion, self.neighbors.stale)
+        saved = [wp.clone(a) for a in small]
+        self.state.save()
+        self.neighbors.clear_overflow()
+        while True:
+            self._run(substeps)
+            if not self.neighbors.overflowed():
+                break
+            self.steps -= substeps
+            self.state.restore()
+            for array, copy in zip(small, saved):
+                wp.copy(array, copy)
+            self.neighbors.grow_to_fit()
+            self.neighbors.clear_overflow()
+        self._pairs_at = (self.state.count, self.neighbors.pairs())
+
+    def _substep(self) -> None:
+        if self.walls is not None:
+            self.walls.move_gates(self.clock)
+        wp.capture_if(self.neighbors.stale, on_true=self._rebuild)
+        self.scheme.accelerations(self)
+        nbrs = self.neighbors
+        wp.launch(choose_time_step, 1, inputs=(self.stats, self.clock, self.limits, nbrs.motion, nbrs.stale))
+        wp.launch(
+            self._integrate,
+            self.state.count,
+            inputs=(self.state.x, self.state.v, self.state.accel, self.clock, self.shape, self.wall_thickness,
+                    self.domain),
+            outputs=(self.stats,),
+        )  # fmt: skip
+
+    def _rebuild(self) -> None:
+        """New neighbour lists, and the state gathered in their cell order."""
+        walls = self.walls
+        if walls is not None:
+            walls.rebucket()
+        wall_grid, wall_x = (walls.grid.id, walls.x) if walls is not None else (0, None)
+        self.neighbors.build(self.state.x, self.state.count, wall_grid, wall_x)
+        self.state.reorder(self.neighbors.order)
+
+    def _set_end(self, frame_end: float) -> None:
+        t, dt, _ = self.clock.numpy()
+        self.clock.assign(np.array([t, dt, frame_end]))
+
+    def _run(self, substeps: int) -> None:
+        """``substeps`` substeps toward clock[2]: as captured graphs on a GPU, else one by one."""
+        with wp.ScopedDevice(self.device):
+            if not self.device.is_cuda:
+                for _ in range(substeps):
+                    self._substep()
+            else:
+                left = substeps
+                for size in GRAPH_SIZES:
+                    while left >= size:
+                        wp.capture_launch(self._graph(size))
+                        left -= size
+        self.steps += substeps
+
+    def _graph(self, size: int) -> wp.Graph:
+        """The captured graph of ``size`` substeps (a rebuild in it is a conditional node). A graph
+        refers to the arrays and launch sizes it was captured with: all are dropped when the active
+        count changes or the lists grow."""
+        key = (self.state.count, id(self.neighbors.index), id(self.neighbors.wall_index))
+        if key != self._graph_key:
+            self._graphs, self._graph_key = {}, key
+        if size not in self._graphs:
+            with wp.ScopedCapture(device=self.device) as capture:
+                for _ in range(size):
+                    self._substep()
+            self._graphs[size] = capture.graph
+        return self._graphs[size]
+
+    # -- neighbour-list capacity, checked between chunks ---------------------------------------
+    def _size_lists(self) -> None:
+        """Make the lists large enough for the next chunk, from the last build's pair counts
+        scaled to the particles active now (a first build measures them)."""
+        n = self.state.count
+        if n == 0:
+            return
+        if self._pairs_at is None:
+            with wp.ScopedDevice(self.device):
+                self._rebuild()
+            self._pairs_at = (n, self.neighbors.pairs())
+        counted, pairs = self._pairs_at
+        if self.neighbors.ensure_capacity(tuple(math.ceil(p * n / counted) for p in pairs)):
+            self.neighbors.invalidate()  # the last build may have been cut short: build again
+
+    # -- emitters and chunks -----------------------------------------------------------------
+    def _emit(self, t: float) -> None:
+        """Release every emitter layer due by time ``t`` (s) into the reserve."""
+        for e in self.emitters:
+            while e.due(t):
+                k = len(e.layer)
+                if self.state.count + k > self.state.capacity:
+                    return
+                self.state.append(e.layer, e.velocity, self.params.rest_density, self.next_id)
+                self.neighbors.invalidate()
+                speed2 = float(e.velocity @ e.velocity)
+                self.stats.assign(np.maximum(self.stats.numpy(), [speed2, 0.0]))
+                self.next_id += k
+                self.emitted += k
+                e.next_time += e.interval
+
+    def advance_to(self, frame_end: float, check=None) -> None:
+        """Substep until the simulated clock reaches ``frame_end`` (s), syncing once per chunk of at
+        most 64 substeps, when ``check()`` (the run's monitor) runs too; emitters release their
+        layers at their exact times on the way."""
+        while True:
+            t, dt, _ = self.clock.numpy()
+            if dt > 0.0:
+                self._last_dt = float(dt)
+            self._emit(t)
+            target = min(frame_end, min((e.pending() for e in self.emitters), default=math.inf))
+            if frame_end - t <= 1e-12 * max(1.0, frame_end):
+                return
+            if self.state.count == 0:  # nothing to simulate until the first layer appears
+                self.clock.assign(np.array([target, 0.0, target]))
+                continue
+            self._set_end(target)
+            self._chunk(min(MAX_CHUNK, max(1, math.floor((target - t) / self._last_dt))))
+            if check is not None:
+                check()
+
+    def nbytes_per_particle(self) -> float:
+        """Device bytes per particle of the state and the neighbour lists (grid buckets aside)."""
+        return self.state.nbytes_per_particle() + self.neighbors.nbytes_per_particle(self.state.count)

@@ -1,0 +1,50 @@
+"""Time integration of the fluid particles."""
+
+from __future__ import annotations
+
+import functools
+
+import warp as wp
+
+from warpsph.core.boundaries import Domain, keep_inside, outside, wrap_periodic
+from warpsph.core.terms import record_max
+from warpsph.shapes import Shape
+from warpsph.timestep import MAX_SPEED2
+
+
+@functools.cache
+def integrate_kernel(walls: bool, periodic: bool) -> wp.Kernel:
+    """Semi-implicit Euler: v ← v + a Δt, then x ← x + v Δt, with Δt = clock[1] (s); positions wrap
+    across periodic faces. A particle that has left the domain (a splash fallen out of an open
+    container) stays where it left, at rest, as DualSPHysics excludes its "out" particles; it is
+    not written to frames."""
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def symplectic_euler(
+        x: wp.array(dtype=wp.vec3),
+        v: wp.array(dtype=wp.vec3),
+        accel: wp.array(dtype=wp.vec3),
+        clock: wp.array(dtype=wp.float64),
+        shape: Shape,
+        wall_thickness: float,
+        domain: Domain,
+        stats: wp.array(dtype=float),
+    ):
+        i = wp.tid()
+        if outside(x[i], domain):
+            v[i] = wp.vec3(0.0)
+            return
+        dt = float(clock[1])
+        vi = v[i] + accel[i] * dt
+        xi = x[i] + vi * dt
+        if wp.static(periodic):
+            xi = wrap_periodic(xi, domain)
+        if wp.static(walls):
+            xv = keep_inside(shape, xi, vi, wall_thickness)
+            xi = wp.spatial_top(xv)
+            vi = wp.spatial_bottom(xv)
+        v[i] = vi
+        x[i] = xi
+        record_max(stats, MAX_SPEED2, wp.dot(vi, vi))
+
+    return symplectic_euler

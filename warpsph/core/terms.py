@@ -1,0 +1,114 @@
+"""The physics a scene switches on (:class:`Terms`, one set of compiled kernels per distinct value)
+and the constants every pass reads (:class:`SphParams`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import warp as wp
+
+from warpsph.config import Scene
+from warpsph.kernels import PI, lattice_gradient_moment, lattice_spiky_sum
+
+
+@wp.struct
+class SphParams:
+    mass: float  # fluid particle mass m (kg)
+    support_radius: float  # h (m)
+    gradient_scale: float  # 1 / lattice gradient moment (Bonet & Lok 1999 on the initial lattice)
+    rest_density: float  # ρ0 (kg/m³)
+    eos_stiffness: float  # Tait B (Pa) or linear k (m²/s²)
+    eos_gamma: float  # Tait exponent γ
+    viscosity: float  # μ (Pa·s)
+    artificial_viscosity: float  # Monaghan α
+    wall_friction: float  # Monaghan α against wall particles (Akinci 2012 eq. 11)
+    sound_speed: float  # c (m/s)
+    surface_tension: float  # Akinci γ
+    surface_threshold: float  # l of Wang 2023 (dimensionless)
+    gravity: wp.vec3  # g (m/s²)
+    gravity_ramp_time: float  # s; 0 = gravity on from the start
+
+
+@dataclass(frozen=True)
+class Terms:
+    """The physics a scene switches on; each distinct tuple compiles its own kernels."""
+
+    tait: bool
+    clamp_negative_pressure: bool
+    viscosity: bool
+    artificial_viscosity: bool
+    surface_tension: bool
+    surface_only: bool
+    boundary: bool
+    wall_friction: bool
+    moving_walls: bool
+    summation: bool
+    periodic: bool
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> Terms:
+        phys = scene.physics
+        st = phys.surface_tension
+        walls = scene.container is not None
+        return cls(
+            tait=phys.eos.type == "tait",
+            clamp_negative_pressure=phys.clamp_negative_pressure,
+            viscosity=phys.viscosity > 0.0,
+            artificial_viscosity=phys.artificial_viscosity > 0.0,
+            surface_tension=st is not None and st.coefficient > 0.0,
+            surface_only=st is not None and st.surface_only,
+            boundary=walls,
+            wall_friction=walls and phys.wall_friction > 0.0,
+            moving_walls=walls and bool(scene.gates),
+            summation=phys.density == "summation",
+            periodic=bool(scene.periodic),
+        )
+
+
+def sound_speed(scene: Scene) -> float:
+    """c (m/s) of the scene's EOS: given for Tait, √k for the linear EOS."""
+    eos = scene.physics.eos
+    return eos.speed_of_sound if eos.type == "tait" else math.sqrt(eos.stiffness)
+
+
+def make_params(scene: Scene) -> SphParams:
+    phys, spacing = scene.physics, scene.particles.spacing
+    h = scene.particles.support_radius
+    params = SphParams()
+    params.mass = phys.rest_density / lattice_spiky_sum(spacing, h)
+    params.support_radius = h
+    params.gradient_scale = 1.0 / lattice_gradient_moment(spacing, h)
+    params.rest_density = phys.rest_density
+    if phys.eos.type == "tait":
+        params.eos_stiffness = phys.rest_density * phys.eos.speed_of_sound**2 / phys.eos.gamma
+        params.eos_gamma = phys.eos.gamma
+    else:
+        params.eos_stiffness = phys.eos.stiffness
+        params.eos_gamma = 1.0
+    params.viscosity = phys.viscosity
+    params.artificial_viscosity = phys.artificial_viscosity
+    params.wall_friction = phys.wall_friction
+    params.sound_speed = sound_speed(scene)
+    st = phys.surface_tension
+    params.surface_tension = st.coefficient if st else 0.0
+    params.surface_threshold = st.surface_threshold if st else 0.0
+    params.gravity = wp.vec3(*phys.gravity)
+    params.gravity_ramp_time = phys.gravity_ramp_time
+    return params
+
+
+@wp.func
+def ramped_gravity(gravity: wp.vec3, ramp_time: float, t: float):
+    """g · ½(sin(π(t/T − ½)) + 1) for t < T (Adami et al. 2012, §6.1): no pressure shock at start."""
+    if t >= ramp_time:
+        return gravity
+    return gravity * (0.5 * (wp.sin(PI * (t / ramp_time - 0.5)) + 1.0))
+
+
+@wp.func
+def record_max(stats: wp.array(dtype=float), slot: int, value: float):
+    """stats[slot] = max(stats[slot], value); the plain read first skips most of the atomics,
+    which all contend for one address (the stored value only grows, so skipping is safe)."""
+    if value > stats[slot]:
+        wp.atomic_max(stats, slot, value)

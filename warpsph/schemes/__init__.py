@@ -1,0 +1,1 @@
+"""Pressure schemes on the shared core: each supplies its pressure and the accelerations of a step."""

@@ -1,0 +1,131 @@
+"""Weakly compressible SPH (Becker & Teschner 2007) with Müller 2003 kernels.
+
+The scheme's pressure comes from an equation of state, so one step is: density and pressure
+(summation or continuity, then Tait or linear EOS) with the walls' extrapolated pressure gathered
+on the way → (surface normals) → all accelerations in one pass → time step → semi-implicit Euler.
+Its time step is bound by the sound speed (CFL on c + |v|), see :mod:`warpsph.timestep`.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import warp as wp
+
+from warpsph.core.accelerations import acceleration_kernel, normals_kernel
+from warpsph.core.neighbors import Neighbors, fluid_end, minimum_image, wall_end
+from warpsph.core.terms import SphParams, Terms, ramped_gravity
+from warpsph.forces.boundary_adami2012 import wall_pressure_term
+from warpsph.forces.pressure import linear_pressure, tait_pressure
+from warpsph.kernels import spiky, spiky_gradient
+
+
+@functools.cache
+def density_kernel(terms: Terms) -> wp.Kernel:
+    """ρ_i of every fluid particle, then p_i from the EOS (Pa), then p_i's share of the pressure of
+    each wall particle within h (Adami 2012 eq. 27, gravity ramped as the fluid feels it).
+
+    ``summation``: ρ_i = m W(0) + Σ_j m W_ij + Σ_b Ψ_b W_ib (Müller 2003 eq. 3; Akinci 2012 eq. 6)
+    with the spiky kernel, whose gradient the pressure force uses: the pair is energy-consistent.
+    (Poly6 density with a spiky pressure gradient is not, and blew a tank at rest apart within 0.2 s.)
+    ``continuity``: ρ_i ← ρ_i + Δt [Σ_j m (v_i − v_j)·∇W_ij + Σ_b Ψ_b (v_i − v_b)·∇W_ib] (Monaghan
+    1992, eq. 2.15), Δt = clock[1] being the step that just moved the particles with these velocities.
+    """
+    tait, clamp, boundary, summation = terms.tait, terms.clamp_negative_pressure, terms.boundary, terms.summation
+    periodic = terms.periodic
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def density_and_pressure(
+        nbrs: Neighbors,
+        x: wp.array(dtype=wp.vec3),
+        v: wp.array(dtype=wp.vec3),
+        wall_x: wp.array(dtype=wp.vec3),
+        wall_v: wp.array(dtype=wp.vec3),
+        wall_psi: wp.array(dtype=float),
+        params: SphParams,
+        clock: wp.array(dtype=wp.float64),
+        density: wp.array(dtype=float),
+        pressure: wp.array(dtype=float),
+        wall_sums: wp.array(dtype=wp.vec2),
+    ):
+        i = wp.tid()
+        xi = x[i]
+        vi = v[i]
+        h = params.support_radius
+        rho = float(0.0)
+        if wp.static(summation):
+            rho = params.mass * spiky(0.0, h)
+        for s in range(nbrs.first[i] - nbrs.count[i], fluid_end(nbrs, i)):
+            j = nbrs.index[s]
+            d = xi - x[j]
+            if wp.static(periodic):
+                d = minimum_image(d, nbrs.period)
+            if wp.static(summation):
+                rho += params.mass * spiky(wp.length(d), h)
+            else:
+                rho += params.mass * wp.dot(vi - v[j], params.gradient_scale * spiky_gradient(d, wp.length(d), h))
+        if wp.static(boundary):
+            for s in range(nbrs.wall_first[i] - nbrs.wall_count[i], wall_end(nbrs, i)):
+                b = nbrs.wall_index[s]
+                d = xi - wall_x[b]
+                if wp.static(periodic):
+                    d = minimum_image(d, nbrs.period)
+                if wp.static(summation):
+                    rho += wall_psi[b] * spiky(wp.length(d), h)
+                else:
+                    grad_w = params.gradient_scale * spiky_gradient(d, wp.length(d), h)
+                    rho += wall_psi[b] * wp.dot(vi - wall_v[b], grad_w)
+        if wp.static(not summation):
+            rho = density[i] + rho * float(clock[1])
+        if wp.static(tait):
+            p = tait_pressure(rho, params.rest_density, params.eos_stiffness, params.eos_gamma)
+        else:
+            p = linear_pressure(rho, params.rest_density, params.eos_stiffness)
+        if wp.static(clamp):
+            p = wp.max(p, 0.0)
+        density[i] = rho
+        pressure[i] = p
+        if wp.static(boundary):
+            g = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
+            for s in range(nbrs.wall_first[i] - nbrs.wall_count[i], wall_end(nbrs, i)):
+                b = nbrs.wall_index[s]
+                d = xi - wall_x[b]
+                if wp.static(periodic):
+                    d = minimum_image(d, nbrs.period)
+                if wp.dot(d, d) < h * h:
+                    wp.atomic_add(wall_sums, b, wall_pressure_term(-d, h, p, rho, g))
+
+    return density_and_pressure
+
+
+class WCSPH:
+    """The WCSPH pressure: an EOS of the density, then every force in one pass."""
+
+    name = "wcsph"
+
+    def __init__(self, terms: Terms):
+        self.terms = terms
+        self._density = density_kernel(terms)
+        self._normals = normals_kernel(terms.periodic) if terms.surface_tension else None
+        self._accelerations = acceleration_kernel(terms, with_pressure=True)
+
+    def accelerations(self, sim) -> None:
+        """Fill ``sim.state.accel`` for the particles' current positions (no host synchronisation)."""
+        st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.state.count
+        if sim.walls is not None:
+            sim.walls.sums.zero_()
+        wp.launch(
+            self._density,
+            n,
+            inputs=(nbrs, st.x, st.v, walls.x, walls.v, walls.psi, sim.params, sim.clock),
+            outputs=(st.density, st.pressure, walls.sums),
+        )
+        if self._normals is not None:
+            wp.launch(self._normals, n, inputs=(nbrs, st.x, st.density, sim.params, st.normal))
+        wp.launch(
+            self._accelerations,
+            n,
+            inputs=(nbrs, st.x, st.v, st.density, st.pressure, st.normal, walls.x, walls.v, walls.psi, walls.sums,
+                    sim.params, sim.clock),
+            outputs=(st.accel, sim.stats),
+        )  # fmt: skip
