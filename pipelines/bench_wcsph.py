@@ -23,6 +23,8 @@ import warp as wp
 import warp.examples.core.example_sph as reference
 
 from warpsph.config import scene_from_dict
+from warpsph.core.driver import MAX_CHUNK
+from warpsph.core import neighbors as neighbor_search
 from warpsph.core.neighbors import HASH_GRID_DIM
 from warpsph.run import build_solver
 
@@ -66,15 +68,24 @@ def mean_neighbors(x: wp.array, h: float) -> float:
     return float(count.numpy().mean())
 
 
-def timed(step, substeps: int, device) -> float:
-    """Seconds per substep after one warm-up substep (compilation)."""
+def timed(step, calls: int, device, per_call: int = 1) -> float:
+    """Seconds per substep after one warm-up call (compilation, graph capture)."""
     step()
     wp.synchronize_device(device)
     start = time.perf_counter()
-    for _ in range(substeps):
+    for _ in range(calls):
         step()
     wp.synchronize_device(device)
-    return (time.perf_counter() - start) / substeps
+    return (time.perf_counter() - start) / (calls * per_call)
+
+
+def shipped_reference(device: str) -> dict:
+    """Warp's example_sph exactly as shipped (62,500 particles at spacing h, its own grid): one
+    ``step()`` is 40 substeps."""
+    with wp.ScopedDevice(device):
+        example = reference.Example(stage_path=None)
+        seconds = timed(example.step, 3, wp.get_device(device), per_call=example.sim_step_to_frame_ratio)
+    return {"particles": example.n, "ms_per_substep": seconds * 1e3, "mps": example.n / seconds / 1e6}
 
 
 class ReferenceSPH:
@@ -123,7 +134,8 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
             ref = ReferenceSPH(solver.field("position"), h, solver.device)
             neighbors = mean_neighbors(solver.state.x, h)
             ref_s = timed(ref.substep, substeps, solver.device)
-        ours_s = timed(lambda s=solver: s.substep(1.0), substeps, solver.device)
+        chunk = min(MAX_CHUNK, substeps)
+        ours_s = timed(lambda s=solver: s.run_chunk(chunk), max(1, substeps // chunk), solver.device, chunk)
         rows.append(
             {
                 "device": solver.device.name,
@@ -137,6 +149,7 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
                 "ref_ms_per_substep": ref_s * 1e3,
                 "ref_mps": solver.count / ref_s / 1e6,
                 "ratio": ours_s / ref_s,
+                "bytes_per_particle": round(solver.nbytes_per_particle()),
             }
         )
     return rows
@@ -145,13 +158,13 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
 def table(rows: list[dict]) -> str:
     head = (
         "| device | case | particles | walls | neighbours | ms/substep | M p-substeps/s "
-        "| example_sph ms | example_sph M/s | time ratio |\n"
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n"
+        "| example_sph ms | example_sph M/s | time ratio | bytes/particle |\n"
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n"
     )
     body = "".join(
         f"| {r['device']} | {r['case']} | {r['particles']:,} | {r['boundary_particles']:,} | {r['neighbors']} "
         f"| {r['ms_per_substep']:.2f} | {r['mps']:.3f} | {r['ref_ms_per_substep']:.2f} | {r['ref_mps']:.3f} "
-        f"| {r['ratio']:.2f} |\n"
+        f"| {r['ratio']:.2f} | {r['bytes_per_particle']} |\n"
         for r in rows
     )
     return head + body
@@ -163,17 +176,26 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[20, 40], help="cube edge in particles")
     parser.add_argument("--substeps", type=int, default=10)
     parser.add_argument("--out", default="outputs/bench", help="folder for bench_wcsph.json and .md")
+    parser.add_argument("--skin", type=float, default=None, help="neighbour-list skin / h (default: the library's)")
     args = parser.parse_args()
+    if args.skin is not None:
+        neighbor_search.SKIN = args.skin
     wp.config.log_level = 30
+    shipped = shipped_reference(args.device)
+    print(f"example_sph as shipped: {shipped}", flush=True)
     rows = []
     for side in args.sizes:
         rows += bench_size(side, max(args.substeps, math.ceil(args.substeps * (40 / side) ** 3)), args.device)
         print(table(rows[-3:]), flush=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "bench_wcsph.json").write_text(json.dumps(rows, indent=2))
-    (out / "bench_wcsph.md").write_text(table(rows))
-    print(table(rows))
+    (out / "bench_wcsph.json").write_text(json.dumps({"example_sph_as_shipped": shipped, "rows": rows}, indent=2))
+    shipped_line = (
+        f"\nexample_sph as shipped: {shipped['particles']:,} particles, {shipped['ms_per_substep']:.3f} ms/substep, "
+        f"{shipped['mps']:.1f} M particle-substeps/s\n"
+    )
+    (out / "bench_wcsph.md").write_text(table(rows) + shipped_line)
+    print(table(rows) + shipped_line)
 
 
 if __name__ == "__main__":

@@ -89,7 +89,9 @@ class Simulation:
                 one = (wp.zeros(1, dtype=wp.vec3), wp.zeros(1, dtype=wp.vec3), wp.zeros(1, dtype=float))
                 self.walls_view = WallArrays(*one, wp.zeros(1, dtype=wp.vec2))
             gate_speed = max((float(np.linalg.norm(g.velocity)) for g in scene.gates), default=0.0)
-            self.neighbors = NeighborSearch(layout, h, capacity, self.device, gate_speed)
+            # On a GPU the lists are rebuilt every substep inside the captured graph: CUDA cannot
+            # instantiate the grid's sort inside a conditional node, and a build is cheap there.
+            self.neighbors = NeighborSearch(layout, h, capacity, self.device, gate_speed, self.device.is_cuda)
         self.domain, self.domain_box = make_domain(scene, container)
         self.origin = np.zeros(3) if container is None else np.asarray(container.bounds()[0])
         self.limits = TimeStepLimits.from_scene(scene, sound_speed(scene))
@@ -98,6 +100,7 @@ class Simulation:
         self.emitted = 0
         self.next_id = self.state.count
         self._last_dt = self.limits.max_dt
+        self.graphs = self.device.is_cuda  # run chunks as captured CUDA graphs
         self._graphs: dict[int, wp.Graph] = {}
         self._graph_key: tuple | None = None
         self._pairs_at: tuple[int, tuple[int, int]] | None = None  # (count, pairs) of the last build read
@@ -127,9 +130,9 @@ class Simulation:
     def substep(self, frame_end: float) -> None:
         """One step, its Δt limited so that the clock does not pass ``frame_end`` (s)."""
         self._set_end(frame_end)
-        self._chunk(1)
+        self.run_chunk(1)
 
-    def _chunk(self, substeps: int) -> None:
+    def run_chunk(self, substeps: int) -> None:
         """``substeps`` substeps from a saved start: a chunk whose neighbour lists overflowed (a
         jet that reached a wall, particles that piled up) is redone with larger lists, so lists
         never cut a pair."""
@@ -155,7 +158,10 @@ class Simulation:
     def _substep(self) -> None:
         if self.walls is not None:
             self.walls.move_gates(self.clock)
-        wp.capture_if(self.neighbors.stale, on_true=self._rebuild)
+        if self.neighbors.every_substep:
+            self._rebuild()
+        else:
+            wp.capture_if(self.neighbors.stale, on_true=self._rebuild)
         self.scheme.accelerations(self)
         nbrs = self.neighbors
         wp.launch(choose_time_step, 1, inputs=(self.stats, self.clock, self.limits, nbrs.motion, nbrs.stale))
@@ -183,14 +189,22 @@ class Simulation:
     def _run(self, substeps: int) -> None:
         """``substeps`` substeps toward clock[2]: as captured graphs on a GPU, else one by one."""
         with wp.ScopedDevice(self.device):
-            if not self.device.is_cuda:
+            if not self.graphs:
                 for _ in range(substeps):
                     self._substep()
             else:
                 left = substeps
                 for size in GRAPH_SIZES:
                     while left >= size:
-                        wp.capture_launch(self._graph(size))
+                        try:
+                            graph = self._graph(size)
+                        except RuntimeError as exc:  # a driver that cannot instantiate it: launch directly
+                            print(f"warning: CUDA graph capture failed ({exc}); launching kernels one by one")
+                            self.graphs = False
+                            self.steps += substeps - left
+                            self._run(left)
+                            return
+                        wp.capture_launch(graph)
                         left -= size
         self.steps += substeps
 
@@ -255,7 +269,7 @@ class Simulation:
                 self.clock.assign(np.array([target, 0.0, target]))
                 continue
             self._set_end(target)
-            self._chunk(min(MAX_CHUNK, max(1, math.floor((target - t) / self._last_dt))))
+            self.run_chunk(min(MAX_CHUNK, max(1, math.floor((target - t) / self._last_dt))))
             if check is not None:
                 check()
 

@@ -30,8 +30,8 @@ import warp as wp
 from warpsph.errors import ConfigError
 
 HASH_GRID_DIM = 128  # buckets along a non-periodic axis
-LIST_HEADROOM = 1.25  # list capacity over the pairs of the last build
-LIST_GROW_AT = 0.8  # grow the lists before a chunk when the last build filled this much of them
+LIST_HEADROOM = 1.5  # list capacity over the pairs of the last build
+LIST_GROW_AT = 0.9  # grow the lists before a chunk when the last build filled this much of them
 SKIN = 0.25  # list radius h (1 + SKIN)
 TRAVEL, HALF_SKIN, WALL_SPEED = 0, 1, 2  # slots of NeighborSearch.motion
 
@@ -233,9 +233,18 @@ class NeighborSearch:
     travelled since they were built (``motion`` = travel, s/2, fastest gate speed; m, m, m/s) and
     the flag that asks for a rebuild (``stale``, set at the start)."""
 
-    def __init__(self, layout: GridLayout, support_radius: float, capacity: int, device, wall_speed: float = 0.0):
+    def __init__(
+        self,
+        layout: GridLayout,
+        support_radius: float,
+        capacity: int,
+        device,
+        wall_speed: float = 0.0,
+        every_substep: bool = False,
+    ):
         self.layout, self.h, self.device = layout, support_radius, device
-        self.radius = support_radius * (1.0 + SKIN)
+        self.every_substep = every_substep  # rebuilt every substep: no skin needed
+        self.radius = support_radius * (1.0 if every_substep else 1.0 + SKIN)
         with wp.ScopedDevice(device):
             self.grid = layout.make_grid(device)
             self.grid.reserve(max(capacity, 1))
