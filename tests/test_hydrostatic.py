@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from warpsph.config import load_scene
+from warpsph.forces.pressure import hydrostatic_density
 from warpsph.io.export import read_run_frames
 from warpsph.run import run_scene
 
@@ -61,6 +62,10 @@ def test_a_block_marked_hydrostatic_starts_at_rho_g_depth(hydrostatic):
     sets = ["device=cpu", "physics.gravity_ramp_time=0.0", f"fluid_blocks.0.hydrostatic={str(hydrostatic).lower()}"]
     scene = load_scene(CONFIG, sets)
     solver = build_solver(scene)
+    rho0 = scene.physics.rest_density
+    y0, rho_start = solver.field("position")[:, 1], solver.field("density")
+    expected = hydrostatic_density(scene.fluid_blocks[0].max[1] - y0, rho0, 9.81, scene.physics.eos)
+    np.testing.assert_allclose(rho_start, expected if hydrostatic else rho0, rtol=1e-6)
     solver.substep(1.0)  # the pressure of the first substep comes from the initial densities
     y, p = solver.field("position")[:, 1], solver.field("pressure")
     top, h = scene.fluid_blocks[0].max[1], scene.particles.support_radius
@@ -70,6 +75,7 @@ def test_a_block_marked_hydrostatic_starts_at_rho_g_depth(hydrostatic):
         np.testing.assert_allclose(p[interior], rho_g_depth, rtol=0.03)
     else:  # a lattice at rest density: no pressure anywhere, so the column first falls onto itself
         assert np.abs(p[interior]).max() < 0.05 * rho_g_depth.max()
+        assert np.median(p[interior] / rho_g_depth) < 0.05
 
 
 def test_hydrostatic_start_with_summation_density_is_rejected():

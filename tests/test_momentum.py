@@ -1,6 +1,7 @@
 """Without gravity and walls, pair forces are antisymmetric: total momentum stays constant."""
 
 import numpy as np
+import pytest
 
 from warpsph.config import scene_from_dict
 from warpsph.core.driver import Simulation
@@ -19,11 +20,14 @@ def cloud_scene(**physics):
     )
 
 
-def test_momentum_of_a_random_cloud_is_conserved():
+@pytest.mark.parametrize("surface_only", [False, True])
+def test_momentum_of_a_random_cloud_is_conserved(surface_only):
+    """With surface_only (the default, Wang 2023's |n_i| > l), a pair acts when either particle is
+    at the surface, from both sides alike; otherwise the pair forces would not cancel."""
     scene = cloud_scene(
         viscosity=0.05,
         artificial_viscosity=0.1,
-        surface_tension={"coefficient": 0.5, "surface_only": False},
+        surface_tension={"coefficient": 0.5, "surface_only": surface_only},
     )
     rng = np.random.default_rng(7)
     x = rng.uniform(0.0, 0.08, (1500, 3))

@@ -29,7 +29,8 @@ vary: {{particles.spacing: [0.0125, 0.01]}}
 """,
     )
     rows = run_study(study, tmp_path / "out", workers=2)
-    assert len(rows) == 4 and all(math.isfinite(r["error"]) and r["error"] >= 0 for r in rows)
+    # a tank at rest: pressure within 3 % of ρ g depth (measured 0.15–1.1 % at these spacings)
+    assert len(rows) == 4 and all(math.isfinite(r["error"]) and 0 <= r["error"] < 0.03 for r in rows)
     out = tmp_path / "out" / "tank"
     with open(out / "study.csv") as f:
         table = list(csv.DictReader(f))
@@ -52,11 +53,13 @@ vary:  # a slab three particles thick: the block's and the container's depth var
     )
     coarse, row = run_study(study, tmp_path / "out")
     assert row["particles"] == 7 * 14 * 3  # a/0.0081 × 2a/0.0081 × 3
-    assert 0 < row["error"] < 0.5  # the front got past Z = 3.5 and is within 50 % of Martin & Moyce
-    assert 0 < row["front_time_rms_koshizuka_oka"] < 0.5
+    # WCSPH's front runs 10–14 % early against the experiments (10.4 % here): outside 5–20 %, the
+    # model or the metric changed
+    assert 0.05 < row["error"] < 0.2
+    assert 0.05 < row["front_time_rms_koshizuka_oka"] < 0.2
     assert row["front_time_rms_after_offset"] < row["error"]  # a constant delay explains part of it
     assert row["difference_from_finest"] == 0 < coarse["difference_from_finest"]
-    assert 0 < row["height_rms"] < 0.5  # the residual column against Martin & Moyce's heights
+    assert 0 < row["height_rms"] < 0.1  # the residual column against Martin & Moyce's heights (6.5 %)
     assert (tmp_path / "out" / "front" / "front.png").stat().st_size > 10_000
     assert (tmp_path / "out" / "front" / "height.png").stat().st_size > 10_000
 

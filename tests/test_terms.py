@@ -1,5 +1,6 @@
 """A term the scene does not use is not compiled into its kernels and allocates no arrays."""
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -7,6 +8,8 @@ import warp as wp
 
 from warpsph.config import scene_from_dict
 from warpsph.core.driver import Simulation
+
+MUELLER_VISCOSITY = re.compile(r"(?<![A-Za-z_])viscosity_acceleration")
 
 
 def scene(**physics):
@@ -44,10 +47,10 @@ def test_surface_tension_off_compiles_no_surface_tension_and_allocates_no_normal
     assert plain.state.normal is None and plain.walls is None
     source = generated_source(plain.scheme._accelerations)
     assert "surface_tension_acceleration" not in source
-    assert "viscosity_acceleration" not in source
+    assert not MUELLER_VISCOSITY.search(source)  # not the artificial_viscosity_acceleration's name either
 
     tension = make(scene(surface_tension={"coefficient": 0.1}, viscosity=0.01))
     assert tension.state.normal is not None and tension.state.normal.shape == (200,)
     source = generated_source(tension.scheme._accelerations)
-    assert "surface_tension_acceleration" in source and "viscosity_acceleration" in source
+    assert "surface_tension_acceleration" in source and MUELLER_VISCOSITY.search(source)
     assert plain.scheme._accelerations is not tension.scheme._accelerations

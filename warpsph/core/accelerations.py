@@ -91,13 +91,12 @@ def acceleration_kernel(terms: Terms, with_pressure: bool) -> wp.Kernel:
             p_i = pressure[i]
         h = params.support_radius
         a = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
-        tension_on = bool(False)
+        surface_i = bool(True)
         n_i = wp.vec3(0.0)
         if wp.static(tension):
             n_i = normal[i]
-            tension_on = True
             if wp.static(surface_only):
-                tension_on = wp.length(n_i) > params.surface_threshold
+                surface_i = wp.length(n_i) > params.surface_threshold
         for s in range(nbrs.first[i] - nbrs.count[i], fluid_end(nbrs, i)):
             j = nbrs.index[s]
             d = xi - x[j]
@@ -121,10 +120,13 @@ def acceleration_kernel(terms: Terms, with_pressure: bool) -> wp.Kernel:
                         params.mass, rho_i, rho_j, d, vi - v_j, grad_w,
                     )  # fmt: skip
                 if wp.static(tension):
-                    if tension_on:
+                    n_j = normal[j]
+                    # a pair acts when either particle is at the surface (|n| > l, Wang 2023): the
+                    # same test from both sides, so the pair forces stay opposite (momentum kept)
+                    if surface_i or wp.length(n_j) > params.surface_threshold:
                         a += surface_tension_acceleration(
                             params.surface_tension, params.rest_density, params.mass,
-                            rho_i, rho_j, d, r, n_i, normal[j], h,
+                            rho_i, rho_j, d, r, n_i, n_j, h,
                         )  # fmt: skip
         if wp.static(boundary):
             for s in range(nbrs.wall_first[i] - nbrs.wall_count[i], wall_end(nbrs, i)):

@@ -152,6 +152,7 @@ def fill_lists(
     wall_counts: wp.array(dtype=int),
     neighbors: wp.array(dtype=int),
     wall_neighbors: wp.array(dtype=int),
+    count: int,
     totals: wp.array(dtype=int),
     motion: wp.array(dtype=float),
     stale: wp.array(dtype=int),
@@ -183,7 +184,7 @@ def fill_lists(
     if k == 0:
         motion[TRAVEL] = 0.0
         stale[0] = 0
-    if k == counts.shape[0] - 1:
+    if k == count - 1:
         totals[0] = first[k]
         totals[1] = wall_first[k]
         if first[k] > neighbors.shape[0] or wall_first[k] > wall_neighbors.shape[0]:
@@ -291,7 +292,7 @@ class NeighborSearch:
                 n,
                 inputs=(self.grid.id, wall_grid, x, wall_x, self.radius, period, self.order, self.new_index,
                         self.first, self.counts, self.wall_first, self.wall_counts),
-                outputs=(self.index, self.wall_index, self.totals, self.motion, self.stale),
+                outputs=(self.index, self.wall_index, n, self.totals, self.motion, self.stale),
             )  # fmt: skip
 
     def invalidate(self) -> None:

@@ -1,0 +1,184 @@
+"""Neighbour lists against brute force, periodic axes, and walls that cost only what fluid touches."""
+
+import numpy as np
+import pytest
+
+from warpsph.config import load_scene, scene_from_dict
+from warpsph.core.driver import Simulation
+from warpsph.errors import ConfigError
+from warpsph.kernels import lattice_gradient_moment, lattice_spiky_sum
+from warpsph.run import build_solver
+
+DX = 0.01
+
+
+def box_scene(periodic=(), jitter=0.0, block_max=(0.1, 0.06, 0.1), box_max=(0.1, 0.1, 0.1), block_min=(0, 0, 0),
+              **physics):  # fmt: skip
+    return scene_from_dict(
+        {
+            "name": "nbrs",
+            "device": "cpu",
+            "particles": {"spacing": DX},
+            "fluid_blocks": [{"min": list(block_min), "max": list(block_max), "jitter": jitter}],
+            "container": {"type": "box", "min": [0, 0, 0], "max": list(box_max)},
+            "periodic": list(periodic),
+            "physics": physics,
+            "time": {"end_time": 1.0},
+        }
+    )
+
+
+def brute_force(x, y, radius, period, same):
+    """For each row of x, the sorted rows of y within radius (minimum image along periodic axes)."""
+    d = x[:, None, :] - y[None, :, :]
+    for a, length in enumerate(period):
+        if length > 0.0:
+            d[..., a] -= length * np.round(d[..., a] / length)
+    close = (d**2).sum(-1) < radius * radius
+    if same:
+        np.fill_diagonal(close, False)
+    return [np.flatnonzero(row) for row in close]
+
+
+def lists(sim: Simulation):
+    """The rows of the last build's fluid and wall lists, per row of the state."""
+    nb, n = sim.neighbors, sim.count
+    first, count = nb.first.numpy()[:n], nb.counts.numpy()[:n]
+    wfirst, wcount = nb.wall_first.numpy()[:n], nb.wall_counts.numpy()[:n]
+    index, windex = nb.index.numpy(), nb.wall_index.numpy()
+    fluid = [np.sort(index[f - c : f]) for f, c in zip(first, count)]
+    walls = [np.sort(windex[f - c : f]) for f, c in zip(wfirst, wcount)]
+    return fluid, walls
+
+
+def assert_lists_match_brute_force(sim: Simulation):
+    """Every pair within the list radius is listed, once, and none beyond it."""
+    sim.neighbors.clear_overflow()
+    sim._rebuild()  # a fresh build for the positions now (the state is gathered in its order)
+    if sim.neighbors.overflowed():  # new particles since the lists were sized (a chunk would redo)
+        sim.neighbors.grow_to_fit()
+        sim._rebuild()
+    x = sim.field("position").astype(np.float64)
+    period, radius = sim.neighbors.layout.period, sim.neighbors.radius
+    fluid, walls = lists(sim)
+    wall_x = sim.walls.x.numpy().astype(np.float64)
+    for got_lists, y, same in ((fluid, x, True), (walls, wall_x, False)):
+        inner = brute_force(x, y, radius * (1 - 1e-5), period, same)
+        outer = brute_force(x, y, radius * (1 + 1e-5), period, same)
+        for got, low, high in zip(got_lists, inner, outer):
+            assert len(got) == len(set(got))  # no pair twice
+            assert set(low) <= set(got) <= set(high)
+    return fluid
+
+
+@pytest.mark.parametrize("periodic", [(), ("x", "z")])
+def test_lists_hold_exactly_the_pairs_within_the_list_radius(periodic):
+    sim = build_solver(box_scene(periodic, jitter=0.3))
+    for _ in range(5):
+        sim.substep(1.0)  # sorted by cell and moved on since the first build
+    fluid = assert_lists_match_brute_force(sim)
+    x = sim.field("position")
+    if periodic:  # particles at the x = 0 face see those at x = L through it
+        edge = int(np.argmin(x[:, 0]))
+        assert (x[fluid[edge], 0] > 0.05).any()
+
+
+def test_lists_are_right_after_an_emitter_adds_particles():
+    scene = load_scene("configs/candy_ocean.yaml", ["device=cpu", "output.render=null", "particles.spacing=0.006"])
+    sim = build_solver(scene)
+    sim.advance_to(0.3)
+    assert sim.emitted > 0
+    assert_lists_match_brute_force(sim)
+
+
+def test_a_periodic_lattice_at_rest_stays_at_rest_with_rest_density_at_the_faces():
+    # walls on y only; x and z periodic; no clamp, so a particle missing neighbours across a face
+    # would get a negative pressure and move
+    scene = box_scene(("x", "z"), block_max=(0.1, 0.1, 0.1), clamp_negative_pressure=False, gravity=[0, 0, 0])
+    sim = build_solver(scene)
+    x0 = sim.field("position")[np.argsort(sim.field("id"))]
+    for _ in range(30):
+        sim.substep(1.0)
+    np.testing.assert_allclose(sim.field("density"), 1000.0, rtol=1e-4)
+    x = sim.field("position")[np.argsort(sim.field("id"))]
+    assert np.abs(x - x0).max() < 1e-6
+
+
+def test_momentum_is_conserved_across_periodic_faces():
+    # a layer in the middle of the box, clear of its floor and ceiling: only pair forces act
+    scene = box_scene(("x", "z"), block_min=(0, 0.04, 0), block_max=(0.1, 0.06, 0.1), gravity=[0, 0, 0],
+                      viscosity=0.01, artificial_viscosity=0.1)  # fmt: skip
+    sim = build_solver(scene)
+    rng = np.random.default_rng(3)
+    v = rng.normal(0.0, 0.2, (sim.count, 3)) + [0.5, 0.0, -0.3]
+    sim.state.v.assign(v)
+    p0 = v.sum(axis=0)
+    ids0 = sim.field("id")
+    x0 = sim.field("position")[np.argsort(ids0)]
+    for _ in range(200):
+        sim.substep(1.0)
+    p1 = sim.field("velocity").astype(np.float64).sum(axis=0)
+    x = sim.field("position")[np.argsort(sim.field("id"))]
+    assert (np.abs(x[:, 0] - x0[:, 0]) > 0.05).any()  # some particles wrapped across the x faces
+    assert (x[:, [0, 2]] >= 0.0).all() and (x[:, [0, 2]] < 0.1).all()
+    np.testing.assert_allclose(p1, p0, rtol=1e-5, atol=1e-5 * np.abs(p0).max())
+
+
+def test_periodic_slab_front_within_two_percent_of_the_walled_slab():
+    fronts = {}
+    for label, extra in (("walls", []), ("periodic", ["periodic=[z]"])):
+        scene = load_scene("configs/dam_break.yaml", ["device=cpu", "particles.spacing=0.005715", *extra,
+                                                      "fluid_blocks.0.max=[0.05715, 0.1143, 0.02286]",
+                                                      "container.max=[0.4, 0.17145, 0.02286]"])  # fmt: skip
+        sim = build_solver(scene)
+        sim.advance_to(0.1)
+        fronts[label] = np.percentile(sim.field("position")[:, 0], 99.5)
+    assert fronts["walls"] > 1.8 * 0.05715  # the surge has run out
+    assert abs(fronts["periodic"] / fronts["walls"] - 1.0) < 0.02
+
+
+def test_wall_forces_from_the_lists_equal_a_full_wall_pass():
+    """Accelerations of the first substep against numpy over every wall particle (Adami 2012
+    pressure extrapolated from all fluid, the symmetric pressure force against all walls)."""
+    scene = box_scene(jitter=0.2, block_max=(0.06, 0.06, 0.06))
+    sim = build_solver(scene)  # sizes the lists
+    sim._rebuild()  # builds them and gathers the state in their order
+    sim.scheme.accelerations(sim)
+    x = sim.field("position").astype(np.float64)
+    wall_x = sim.walls.x.numpy().astype(np.float64)
+    h, rho0, g = 2 * DX, 1000.0, np.array([0.0, -9.81, 0.0])
+    mass = rho0 / lattice_spiky_sum(DX, h)
+    scale = 1.0 / lattice_gradient_moment(DX, h)
+
+    def spiky(r):
+        return np.where(r < h, 15 / (np.pi * h**6) * (h - np.minimum(r, h)) ** 3, 0.0)
+
+    def grad(d):
+        r = np.linalg.norm(d, axis=-1, keepdims=True)
+        inside = (r < h) & (r > 1e-9 * h)
+        return np.where(inside, -45 / (np.pi * h**6) * (h - np.minimum(r, h)) ** 2 / np.maximum(r, 1e-30) * d, 0.0)
+
+    dff = x[:, None] - x[None]
+    dfw = x[:, None] - wall_x[None]
+    rho = mass * spiky(np.linalg.norm(dff, axis=-1)).sum(1) + mass * spiky(np.linalg.norm(dfw, axis=-1)).sum(1)
+    b = rho0 * 20.0**2 / 7.0
+    p = np.maximum(b * ((rho / rho0) ** 7 - 1), 0.0)
+    r2 = (dfw**2).sum(-1)
+    w = np.where(r2 < h * h, 315 / (64 * np.pi * h**9) * np.maximum(h * h - r2, 0) ** 3, 0.0)  # (fluid, wall)
+    num = (w * (p[:, None] + rho[:, None] * (-dfw @ g))).sum(0)
+    den = w.sum(0)
+    p_wall = np.where(den > 0, np.maximum(num / np.where(den > 0, den, 1), 0), 0.0)
+    pi = p / rho**2
+    a = g - mass * ((pi[:, None] + pi[None])[..., None] * scale * grad(dff)).sum(1)
+    a -= mass * ((pi[:, None] + p_wall[None] / rho0**2)[..., None] * scale * grad(dfw)).sum(1)
+    touched = np.unique(np.concatenate(lists(sim)[1]))
+    assert len(touched) < 0.5 * len(wall_x)  # the lists skip most of the container's wall particles
+    np.testing.assert_allclose(sim.field("density"), rho, rtol=1e-4)
+    np.testing.assert_allclose(sim.field("acceleration"), a, atol=1e-3 * np.abs(a).max())
+
+
+def test_periodic_axes_are_checked_before_anything_runs():
+    with pytest.raises(ConfigError, match="whole multiple of particles.spacing"):
+        load_scene("configs/dam_break.yaml", ["periodic=[z]", "container.max=[0.4, 0.17145, 0.0153]"])
+    with pytest.raises(ConfigError, match="axis-aligned box"):
+        load_scene("configs/candy_ocean.yaml", ["periodic=[x]"])
