@@ -135,7 +135,7 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
             neighbors = mean_neighbors(solver.state.x, h)
             ref_s = timed(ref.substep, substeps, solver.device)
         chunk = min(MAX_CHUNK, substeps)
-        ours_s = timed(lambda s=solver: s.run_chunk(chunk), max(1, substeps // chunk), solver.device, chunk)
+        ours_s = timed(lambda s=solver, k=chunk: s.run_chunk(k), max(1, substeps // chunk), solver.device, chunk)
         rows.append(
             {
                 "device": solver.device.name,

@@ -157,7 +157,8 @@ def fill_lists(
     motion: wp.array(dtype=float),
     stale: wp.array(dtype=int),
 ):
-    """The lists themselves, in sorted-row indices; totals = (fluid pairs, wall pairs) of the build.
+    """The lists themselves, in sorted-row indices; totals = (fluid pairs, wall pairs) of the build,
+    then an overflow flag and the most fluid and wall pairs of any build since the driver cleared them.
     A list that would run past its capacity is cut there and totals[2] set (the driver then redoes
     the chunk with larger lists). Resets the distance travelled since the build."""
     k = wp.tid()
@@ -189,6 +190,8 @@ def fill_lists(
         totals[1] = wall_first[k]
         if first[k] > neighbors.shape[0] or wall_first[k] > wall_neighbors.shape[0]:
             totals[2] = 1  # sticky until the driver clears it: some build of the chunk was cut
+        totals[3] = wp.max(totals[3], first[k])  # the most pairs of any build since then
+        totals[4] = wp.max(totals[4], wall_first[k])
 
 
 @wp.func
@@ -255,7 +258,7 @@ class NeighborSearch:
             self.wall_counts = wp.zeros(capacity, dtype=int)
             self.first = wp.zeros(capacity, dtype=int)
             self.wall_first = wp.zeros(capacity, dtype=int)
-            self.totals = wp.zeros(3, dtype=int)  # fluid pairs, wall pairs, overflowed
+            self.totals = wp.zeros(5, dtype=int)  # last build's fluid, wall pairs; overflowed; most of each
             self.motion = wp.array([0.0, 0.5 * SKIN * support_radius, wall_speed], dtype=float)
             self.stale = wp.ones(1, dtype=int)
             self.scan_storage = wp.empty(
@@ -301,7 +304,7 @@ class NeighborSearch:
 
     def pairs(self) -> tuple[int, int]:
         """(fluid, wall) pairs of the last build; reading them synchronises with the device."""
-        fluid, wall, _ = (int(t) for t in self.totals.numpy())
+        fluid, wall = (int(t) for t in self.totals.numpy()[:2])
         return fluid, wall
 
     def overflowed(self) -> bool:
@@ -309,11 +312,12 @@ class NeighborSearch:
         return bool(self.totals.numpy()[2])
 
     def clear_overflow(self) -> None:
-        wp.copy(self.totals, wp.zeros(1, dtype=int, device=self.device), dest_offset=2, count=1)
+        wp.copy(self.totals, wp.zeros(3, dtype=int, device=self.device), dest_offset=2, count=3)
 
     def grow_to_fit(self) -> None:
-        """After an overflowing build: lists with room for its pairs and headroom."""
-        fluid, wall = self.pairs()
+        """After an overflowing build: lists with room for the most pairs of any build since
+        :meth:`clear_overflow`, with headroom."""
+        fluid, wall = (int(t) for t in self.totals.numpy()[3:])
         for name, pairs in zip(("index", "wall_index"), (fluid, wall)):
             if pairs > len(getattr(self, name)):
                 setattr(self, name, wp.zeros(math.ceil(LIST_HEADROOM * pairs), dtype=int, device=self.device))

@@ -1,0 +1,46 @@
+"""Where a substep's time goes: GPU time per kernel (Warp's CUDA activity timing) or host time per
+launch on the CPU, over a chunk of substeps of the benchmark's cube in a box.
+
+    python pipelines/profile_substep.py --device cuda:0 --side 159
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+
+import warp as wp
+
+from pipelines.bench_wcsph import cube_scene
+from warpsph.run import build_solver
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--device", default="cuda:0")
+    parser.add_argument("--side", type=int, default=100, help="cube edge in particles")
+    parser.add_argument("--substeps", type=int, default=64)
+    parser.add_argument("--tension", action="store_true")
+    args = parser.parse_args()
+    wp.config.log_level = 30
+    solver = build_solver(cube_scene(args.side, True, args.tension, args.device))
+    solver.graphs = False  # per-kernel timing needs plain launches
+    solver.run_chunk(args.substeps)
+    wp.synchronize_device(solver.device)
+    wp.timing_begin(cuda_filter=wp.TIMING_ALL)
+    solver.run_chunk(args.substeps)
+    wp.synchronize_device(solver.device)
+    results = wp.timing_end()
+    totals: dict[str, float] = collections.defaultdict(float)
+    for r in results:
+        totals[r.name.split("(")[0][:60]] += r.elapsed
+    whole = sum(totals.values())
+    print(
+        f"{solver.device.name}: {solver.count:,} particles, {args.substeps} substeps, {whole / args.substeps:.3f} ms/substep"
+    )
+    for name, ms in sorted(totals.items(), key=lambda kv: -kv[1]):
+        print(f"  {ms / args.substeps:8.3f} ms  {100 * ms / whole:5.1f} %  {name}")
+
+
+if __name__ == "__main__":
+    main()
