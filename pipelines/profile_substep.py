@@ -36,7 +36,8 @@ def main() -> None:
         totals[r.name.split("(")[0][:60]] += r.elapsed
     whole = sum(totals.values())
     print(
-        f"{solver.device.name}: {solver.count:,} particles, {args.substeps} substeps, {whole / args.substeps:.3f} ms/substep"
+        f"{solver.device.name}: {solver.count:,} particles, {args.substeps} substeps, "
+        f"{whole / args.substeps:.3f} ms/substep"
     )
     for name, ms in sorted(totals.items(), key=lambda kv: -kv[1]):
         print(f"  {ms / args.substeps:8.3f} ms  {100 * ms / whole:5.1f} %  {name}")
