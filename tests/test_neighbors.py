@@ -41,21 +41,24 @@ def brute_force(x, y, radius, period, same):
 
 
 def lists(sim: Simulation):
-    """The rows of the last build's fluid and wall lists, per row of the state."""
-    nb, n = sim.neighbors, sim.count
-    first, count = nb.first.numpy()[:n], nb.counts.numpy()[:n]
-    wfirst, wcount = nb.wall_first.numpy()[:n], nb.wall_counts.numpy()[:n]
-    index, windex = nb.index.numpy(), nb.wall_index.numpy()
-    fluid = [np.sort(index[f - c : f]) for f, c in zip(first, count)]
-    walls = [np.sort(windex[f - c : f]) for f, c in zip(wfirst, wcount)]
-    return fluid, walls
+    """The rows of the last build's fluid and wall lists, per row of the state (in either layout)."""
+    nb, n = sim.neighbors.view, sim.count
+    rows = []
+    for count, index, slots, row, slot in (
+        (nb.count, nb.index, nb.slots, nb.row_stride, nb.slot_stride),
+        (nb.wall_count, nb.wall_index, nb.wall_slots, nb.wall_row_stride, nb.wall_slot_stride),
+    ):
+        counts, flat = count.numpy()[:n], index.numpy()
+        assert (counts <= slots).all()  # nothing was cut
+        rows.append([np.sort(flat[i * row + np.arange(c) * slot]) for i, c in enumerate(counts)])
+    return rows
 
 
 def assert_lists_match_brute_force(sim: Simulation):
     """Every pair within the list radius is listed, once, and none beyond it."""
     sim.neighbors.clear_overflow()
     sim._rebuild()  # a fresh build for the positions now (the state is gathered in its order)
-    if sim.neighbors.overflowed():  # new particles since the lists were sized (a chunk would redo)
+    if sim.neighbors.overflowed():  # fuller rows than when the lists were sized (a chunk would redo)
         sim.neighbors.grow_to_fit()
         sim._rebuild()
     x = sim.field("position").astype(np.float64)

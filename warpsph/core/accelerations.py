@@ -11,7 +11,7 @@ import functools
 
 import warp as wp
 
-from warpsph.core.neighbors import Neighbors, fluid_end, minimum_image, wall_end
+from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor, minimum_image, wall_count, wall_neighbor
 from warpsph.core.terms import SphParams, Terms, ramped_gravity, record_max
 from warpsph.forces.artificial_viscosity_monaghan1992 import artificial_viscosity_acceleration
 from warpsph.forces.pressure import pressure_acceleration
@@ -37,8 +37,8 @@ def normals_kernel(periodic: bool) -> wp.Kernel:
         xi = x[i]
         h = params.support_radius
         n = wp.vec3(0.0)
-        for s in range(nbrs.first[i] - nbrs.count[i], fluid_end(nbrs, i)):
-            j = nbrs.index[s]
+        for s in range(fluid_count(nbrs, i)):
+            j = fluid_neighbor(nbrs, i, s)
             d = xi - x[j]
             if wp.static(periodic):
                 d = minimum_image(d, nbrs.period)
@@ -97,8 +97,8 @@ def acceleration_kernel(terms: Terms, with_pressure: bool) -> wp.Kernel:
             n_i = normal[i]
             if wp.static(surface_only):
                 surface_i = wp.length(n_i) > params.surface_threshold
-        for s in range(nbrs.first[i] - nbrs.count[i], fluid_end(nbrs, i)):
-            j = nbrs.index[s]
+        for s in range(fluid_count(nbrs, i)):
+            j = fluid_neighbor(nbrs, i, s)
             d = xi - x[j]
             if wp.static(periodic):
                 d = minimum_image(d, nbrs.period)
@@ -129,8 +129,8 @@ def acceleration_kernel(terms: Terms, with_pressure: bool) -> wp.Kernel:
                             rho_i, rho_j, d, r, n_i, n_j, h,
                         )  # fmt: skip
         if wp.static(boundary):
-            for s in range(nbrs.wall_first[i] - nbrs.wall_count[i], wall_end(nbrs, i)):
-                b = nbrs.wall_index[s]
+            for s in range(wall_count(nbrs, i)):
+                b = wall_neighbor(nbrs, i, s)
                 d = xi - wall_x[b]
                 if wp.static(periodic):
                     d = minimum_image(d, nbrs.period)

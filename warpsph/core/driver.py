@@ -91,7 +91,9 @@ class Simulation:
             gate_speed = max((float(np.linalg.norm(g.velocity)) for g in scene.gates), default=0.0)
             # On a GPU the lists are rebuilt every substep inside the captured graph: CUDA cannot
             # instantiate the grid's sort inside a conditional node, and a build is cheap there.
-            self.neighbors = NeighborSearch(layout, h, capacity, self.device, gate_speed, self.device.is_cuda)
+            self.neighbors = NeighborSearch(
+                layout, h, capacity, self.device, gate_speed, self.device.is_cuda, spacing=spacing
+            )
         self.domain, self.domain_box = make_domain(scene, container)
         self.origin = np.zeros(3) if container is None else np.asarray(container.bounds()[0])
         self.limits = TimeStepLimits.from_scene(scene, sound_speed(scene))
@@ -103,7 +105,7 @@ class Simulation:
         self.graphs = self.device.is_cuda  # run chunks as captured CUDA graphs
         self._graphs: dict[int, wp.Graph] = {}
         self._graph_key: tuple | None = None
-        self._pairs_at: tuple[int, tuple[int, int]] | None = None  # (count, pairs) of the last build read
+        self._sized = False  # whether the lists' slots were fitted to a first build
         self._size_lists()
 
     # -- what the run and the monitor read ---------------------------------------------------
@@ -133,9 +135,9 @@ class Simulation:
         self.run_chunk(1)
 
     def run_chunk(self, substeps: int) -> None:
-        """``substeps`` substeps from a saved start: a chunk whose neighbour lists overflowed (a
-        jet that reached a wall, particles that piled up) is redone with larger lists, so lists
-        never cut a pair."""
+        """``substeps`` substeps from a saved start: a chunk in which a neighbour list overflowed
+        (a jet that reached a corner, particles that piled up) is redone with more list slots, so
+        lists never cut a pair."""
         if self.state.count == 0:
             return
         self._size_lists()
@@ -146,14 +148,13 @@ class Simulation:
         while True:
             self._run(substeps)
             if not self.neighbors.overflowed():
-                break
+                return
             self.steps -= substeps
             self.state.restore()
             for array, copy in zip(small, saved):
                 wp.copy(array, copy)
             self.neighbors.grow_to_fit()
             self.neighbors.clear_overflow()
-        self._pairs_at = (self.state.count, self.neighbors.pairs())
 
     def _substep(self) -> None:
         if self.walls is not None:
@@ -212,7 +213,7 @@ class Simulation:
         """The captured graph of ``size`` substeps (a rebuild in it is a conditional node). A graph
         refers to the arrays and launch sizes it was captured with: all are dropped when the active
         count changes or the lists grow."""
-        key = (self.state.count, id(self.neighbors.index), id(self.neighbors.wall_index))
+        key = (self.state.count, id(self.neighbors.view.index), id(self.neighbors.view.wall_index))
         if key != self._graph_key:
             self._graphs, self._graph_key = {}, key
         if size not in self._graphs:
@@ -224,18 +225,14 @@ class Simulation:
 
     # -- neighbour-list capacity, checked between chunks ---------------------------------------
     def _size_lists(self) -> None:
-        """Make the lists large enough for the next chunk, from the last build's pair counts
-        scaled to the particles active now (a first build measures them)."""
-        n = self.state.count
-        if n == 0:
+        """Once, when there are particles: a first build measures the fullest rows, and the lists
+        get slots for them with headroom (a chunk whose build overflows them grows them)."""
+        if self._sized or self.state.count == 0:
             return
-        if self._pairs_at is None:
-            with wp.ScopedDevice(self.device):
-                self._rebuild()
-            self._pairs_at = (n, self.neighbors.pairs())
-        counted, pairs = self._pairs_at
-        if self.neighbors.ensure_capacity(tuple(math.ceil(p * n / counted) for p in pairs)):
-            self.neighbors.invalidate()  # the last build may have been cut short: build again
+        with wp.ScopedDevice(self.device):
+            self._rebuild()
+        self.neighbors.fit(self.neighbors.most())  # a change of slots asks for a rebuild
+        self._sized = True
 
     # -- emitters and chunks -----------------------------------------------------------------
     def _emit(self, t: float) -> None:

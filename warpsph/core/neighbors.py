@@ -2,9 +2,10 @@
 
 A ``wp.HashGrid`` buckets the fluid particles in cells at least one support radius h wide; the
 state is then gathered in cell order (neighbours sit close in memory), and every particle's
-neighbours, fluid and wall, are filtered once into compressed lists (CSR: a count and a last index
-per particle, the indices one after the other). Each pass loops over its list instead of
-re-querying 27 cells whose candidates are mostly beyond h.
+neighbours, fluid and wall, are filtered once, in one query, into lists of a fixed number of
+slots per particle (sized from the fullest row measured; a build that overflows them makes the
+driver redo its chunk with more). Each pass loops over its list instead of re-querying 27 cells
+whose candidates are mostly beyond h.
 
 The lists hold the pairs within h + s, s = ``SKIN`` h (Verlet lists; Verlet 1967): while no particle
 has moved more than s/2 since the build, every pair within h is in them, so they are rebuilt
@@ -30,9 +31,8 @@ import warp as wp
 from warpsph.errors import ConfigError
 
 HASH_GRID_DIM = 128  # buckets along a non-periodic axis
-LIST_HEADROOM = 1.5  # list capacity over the pairs of the last build
-LIST_GROW_AT = 0.9  # grow the lists before a chunk when the last build filled this much of them
-SKIN = 0.25  # list radius h (1 + SKIN)
+LIST_HEADROOM = 1.25  # list slots over the fullest row measured
+SKIN = 0.1  # list radius h (1 + SKIN)
 TRAVEL, HALF_SKIN, WALL_SPEED = 0, 1, 2  # slots of NeighborSearch.motion
 
 
@@ -101,39 +101,61 @@ class GridLayout:
 
 
 @wp.kernel(enable_backward=False)
-def gather_by_cell_and_count(
-    grid: wp.uint64,
-    wall_grid: wp.uint64,
-    x: wp.array(dtype=wp.vec3),
-    wall_x: wp.array(dtype=wp.vec3),
-    h: float,
-    period: wp.vec3,
-    order: wp.array(dtype=int),
-    new_index: wp.array(dtype=int),
-    counts: wp.array(dtype=int),
-    wall_counts: wp.array(dtype=int),
-):
-    """Row k of the sorted state is particle order[k] = the grid's k-th point; new_index inverts it.
-    counts[k] / wall_counts[k]: its fluid neighbours (itself excluded) and wall particles within h."""
+def invert_order(grid: wp.uint64, order: wp.array(dtype=int), new_index: wp.array(dtype=int)):
+    """Row k of the sorted state is particle order[k] = the grid's k-th point; new_index inverts it."""
     k = wp.tid()
     i = wp.hash_grid_point_id(grid, k)
     order[k] = i
     new_index[i] = k
-    xi = x[i]
-    n = int(0)
-    for j in wp.hash_grid_query(grid, xi, h):
-        if j != i:
-            d = minimum_image(xi - x[j], period)
-            if wp.dot(d, d) < h * h:
-                n += 1
-    counts[k] = n
-    m = int(0)
-    if wall_grid != wp.uint64(0):
-        for b in wp.hash_grid_query(wall_grid, xi, h):
-            d = minimum_image(xi - wall_x[b], period)
-            if wp.dot(d, d) < h * h:
-                m += 1
-    wall_counts[k] = m
+
+
+@wp.struct
+class Neighbors:
+    """Device view of the lists for kernels: row i's s-th fluid neighbour (s < min(count[i], slots))
+    is ``index[i·row_stride + s·slot_stride]``; its wall neighbours likewise in ``wall_*``. Rows are
+    contiguous on the CPU (row_stride = slots) and slots on a GPU (slot_stride = capacity, so the
+    threads of a warp read one line)."""
+
+    count: wp.array(dtype=int)
+    index: wp.array(dtype=int)
+    slots: int
+    row_stride: int
+    slot_stride: int
+    wall_count: wp.array(dtype=int)
+    wall_index: wp.array(dtype=int)
+    wall_slots: int
+    wall_row_stride: int
+    wall_slot_stride: int
+    period: wp.vec3  # m; 0 on axes that are not periodic
+
+
+@wp.func
+def fluid_count(nbrs: Neighbors, i: int):
+    """Row i's listed fluid neighbours (an overflowing build is redone by the driver, but must not
+    read out of bounds meanwhile)."""
+    return wp.min(nbrs.count[i], nbrs.slots)
+
+
+@wp.func
+def fluid_neighbor(nbrs: Neighbors, i: int, s: int):
+    return nbrs.index[i * nbrs.row_stride + s * nbrs.slot_stride]
+
+
+@wp.func
+def wall_count(nbrs: Neighbors, i: int):
+    return wp.min(nbrs.wall_count[i], nbrs.wall_slots)
+
+
+@wp.func
+def wall_neighbor(nbrs: Neighbors, i: int, s: int):
+    return nbrs.wall_index[i * nbrs.wall_row_stride + s * nbrs.wall_slot_stride]
+
+
+@wp.func
+def record_count(totals: wp.array(dtype=int), slot: int, value: int):
+    """totals[slot] = max(totals[slot], value), skipping the atomic when it cannot raise it."""
+    if value > totals[slot]:
+        wp.atomic_max(totals, slot, value)
 
 
 @wp.kernel(enable_backward=False)
@@ -142,56 +164,50 @@ def fill_lists(
     wall_grid: wp.uint64,
     x: wp.array(dtype=wp.vec3),
     wall_x: wp.array(dtype=wp.vec3),
-    h: float,
-    period: wp.vec3,
+    radius: float,
     order: wp.array(dtype=int),
     new_index: wp.array(dtype=int),
-    first: wp.array(dtype=int),
-    counts: wp.array(dtype=int),
-    wall_first: wp.array(dtype=int),
-    wall_counts: wp.array(dtype=int),
-    neighbors: wp.array(dtype=int),
-    wall_neighbors: wp.array(dtype=int),
-    count: int,
+    nbrs: Neighbors,
     totals: wp.array(dtype=int),
     motion: wp.array(dtype=float),
     stale: wp.array(dtype=int),
 ):
-    """The lists themselves, in sorted-row indices; totals = (fluid pairs, wall pairs) of the build,
-    then an overflow flag and the most fluid and wall pairs of any build since the driver cleared them.
-    A list that would run past its capacity is cut there and totals[2] set (the driver then redoes
-    the chunk with larger lists). Resets the distance travelled since the build."""
+    """Row k's fluid neighbours (itself excluded) and wall particles within the list radius (m), in
+    sorted-row indices, in one hash-grid query each. totals = (most fluid neighbours of a row, most
+    wall neighbours) of this build, then an overflow flag and the same maxima since the driver
+    cleared them: a row with more neighbours than slots keeps the first ones, and the driver redoes
+    the chunk with more slots. Resets the distance travelled since the build."""
     k = wp.tid()
     i = order[k]
     xi = x[i]
-    s = first[k] - counts[k]  # first is the inclusive scan
-    capacity = neighbors.shape[0]
-    for j in wp.hash_grid_query(grid, xi, h):
+    r2 = radius * radius
+    c = int(0)
+    for j in wp.hash_grid_query(grid, xi, radius):
         if j != i:
-            d = minimum_image(xi - x[j], period)
-            if wp.dot(d, d) < h * h:
-                if s < capacity:
-                    neighbors[s] = new_index[j]
-                s += 1
+            d = minimum_image(xi - x[j], nbrs.period)
+            if wp.dot(d, d) < r2:
+                if c < nbrs.slots:
+                    nbrs.index[k * nbrs.row_stride + c * nbrs.slot_stride] = new_index[j]
+                c += 1
+    nbrs.count[k] = c
+    m = int(0)
     if wall_grid != wp.uint64(0):
-        s = wall_first[k] - wall_counts[k]
-        capacity = wall_neighbors.shape[0]
-        for b in wp.hash_grid_query(wall_grid, xi, h):
-            d = minimum_image(xi - wall_x[b], period)
-            if wp.dot(d, d) < h * h:
-                if s < capacity:
-                    wall_neighbors[s] = b
-                s += 1
+        for b in wp.hash_grid_query(wall_grid, xi, radius):
+            d = minimum_image(xi - wall_x[b], nbrs.period)
+            if wp.dot(d, d) < r2:
+                if m < nbrs.wall_slots:
+                    nbrs.wall_index[k * nbrs.wall_row_stride + m * nbrs.wall_slot_stride] = b
+                m += 1
+    nbrs.wall_count[k] = m
+    record_count(totals, 0, c)
+    record_count(totals, 1, m)
+    record_count(totals, 3, c)
+    record_count(totals, 4, m)
+    if c > nbrs.slots or m > nbrs.wall_slots:
+        totals[2] = 1  # sticky until the driver clears it
     if k == 0:
         motion[TRAVEL] = 0.0
         stale[0] = 0
-    if k == count - 1:
-        totals[0] = first[k]
-        totals[1] = wall_first[k]
-        if first[k] > neighbors.shape[0] or wall_first[k] > wall_neighbors.shape[0]:
-            totals[2] = 1  # sticky until the driver clears it: some build of the chunk was cut
-        totals[3] = wp.max(totals[3], first[k])  # the most pairs of any build since then
-        totals[4] = wp.max(totals[4], wall_first[k])
 
 
 @wp.func
@@ -205,37 +221,10 @@ def record_travel(motion: wp.array(dtype=float), stale: wp.array(dtype=int), spe
         stale[0] = 1
 
 
-@wp.struct
-class Neighbors:
-    """Device view of the lists for kernels: row k's fluid neighbours are
-    ``index[first[k] − count[k] : first[k]]``, its wall neighbours likewise in ``wall_*``."""
-
-    first: wp.array(dtype=int)
-    count: wp.array(dtype=int)
-    index: wp.array(dtype=int)
-    wall_first: wp.array(dtype=int)
-    wall_count: wp.array(dtype=int)
-    wall_index: wp.array(dtype=int)
-    period: wp.vec3  # m; 0 on axes that are not periodic
-
-
-@wp.func
-def fluid_end(nbrs: Neighbors, i: int):
-    """One past row i's last fluid neighbour, within the list's capacity (an overflowing build is
-    redone by the driver, but must not read out of bounds meanwhile); the first is first − count."""
-    return wp.min(nbrs.first[i], nbrs.index.shape[0])
-
-
-@wp.func
-def wall_end(nbrs: Neighbors, i: int):
-    """One past row i's last wall neighbour, within the list's capacity."""
-    return wp.min(nbrs.wall_first[i], nbrs.wall_index.shape[0])
-
-
 class NeighborSearch:
-    """The fluid's hash grid, the cell-order permutation and the Verlet lists, with the distance
-    travelled since they were built (``motion`` = travel, s/2, fastest gate speed; m, m, m/s) and
-    the flag that asks for a rebuild (``stale``, set at the start)."""
+    """The fluid's hash grid, the cell-order permutation and the Verlet lists (``slots`` per row),
+    with the distance travelled since they were built (``motion`` = travel, s/2, fastest gate
+    speed; m, m, m/s) and the flag that asks for a rebuild (``stale``, set at the start)."""
 
     def __init__(
         self,
@@ -245,97 +234,100 @@ class NeighborSearch:
         device,
         wall_speed: float = 0.0,
         every_substep: bool = False,
+        spacing: float | None = None,
     ):
-        self.layout, self.h, self.device = layout, support_radius, device
+        self.layout, self.h, self.device, self.capacity = layout, support_radius, device, capacity
         self.every_substep = every_substep  # rebuilt every substep: no skin needed
         self.radius = support_radius * (1.0 if every_substep else 1.0 + SKIN)
+        lattice = lattice_neighbours(spacing or 0.5 * support_radius, self.radius)
         with wp.ScopedDevice(device):
             self.grid = layout.make_grid(device)
             self.grid.reserve(max(capacity, 1))
             self.order = wp.zeros(capacity, dtype=int)
             self.new_index = wp.zeros(capacity, dtype=int)
-            self.counts = wp.zeros(capacity, dtype=int)
-            self.wall_counts = wp.zeros(capacity, dtype=int)
-            self.first = wp.zeros(capacity, dtype=int)
-            self.wall_first = wp.zeros(capacity, dtype=int)
-            self.totals = wp.zeros(5, dtype=int)  # last build's fluid, wall pairs; overflowed; most of each
+            self.totals = wp.zeros(5, dtype=int)
             self.motion = wp.array([0.0, 0.5 * SKIN * support_radius, wall_speed], dtype=float)
             self.stale = wp.ones(1, dtype=int)
-            self.scan_storage = wp.empty(
-                max(wp.utils.array_scan_temp_storage_size(capacity, int, device), 1), dtype=wp.uint8
-            )
-            self.index = wp.zeros(1, dtype=int)
-            self.wall_index = wp.zeros(1, dtype=int)
-        self.view = Neighbors()
-        self.view.period = wp.vec3(*layout.period)
-        self._set_view()
+            self.view = Neighbors()
+            self.view.count = wp.zeros(capacity, dtype=int)
+            self.view.wall_count = wp.zeros(capacity, dtype=int)
+            self.view.period = wp.vec3(*layout.period)
+        self._allocate(slots_for(lattice), slots_for(lattice))
 
-    def _set_view(self) -> None:
-        v = self.view
-        v.first, v.count, v.index = self.first, self.counts, self.index
-        v.wall_first, v.wall_count, v.wall_index = self.wall_first, self.wall_counts, self.wall_index
+    def _allocate(self, slots: int, wall_slots: int) -> None:
+        v, n = self.view, max(self.capacity, 1)
+        for prefix, count in (("", slots), ("wall_", wall_slots)):
+            setattr(v, prefix + "index", wp.zeros(n * count, dtype=int, device=self.device))
+            setattr(v, prefix + "slots", count)
+            rows_contiguous = not wp.get_device(self.device).is_cuda
+            setattr(v, prefix + "row_stride", count if rows_contiguous else 1)
+            setattr(v, prefix + "slot_stride", 1 if rows_contiguous else n)
+
+    @property
+    def slots(self) -> tuple[int, int]:
+        return self.view.slots, self.view.wall_slots
 
     def build(self, x: wp.array, n: int, wall_grid: int, wall_x: wp.array | None) -> None:
         """Bucket x[:n], write the cell order to ``order`` and the lists in that order's rows
         (no host synchronisation); the caller gathers the state in ``order``."""
         with wp.ScopedDevice(self.device):
             self.grid.build(x[:n], self.layout.cell_width)
-            period = self.view.period
-            wall_x = wall_x if wall_x is not None else x
-            wp.launch(
-                gather_by_cell_and_count,
-                n,
-                inputs=(self.grid.id, wall_grid, x, wall_x, self.radius, period),
-                outputs=(self.order, self.new_index, self.counts, self.wall_counts),
-            )
-            for counts, first in ((self.counts, self.first), (self.wall_counts, self.wall_first)):
-                wp.utils.array_scan(counts[:n], first[:n], inclusive=True, temp_storage=self.scan_storage)
+            wp.launch(invert_order, n, inputs=(self.grid.id,), outputs=(self.order, self.new_index))
+            self.totals[:2].zero_()
             wp.launch(
                 fill_lists,
                 n,
-                inputs=(self.grid.id, wall_grid, x, wall_x, self.radius, period, self.order, self.new_index,
-                        self.first, self.counts, self.wall_first, self.wall_counts),
-                outputs=(self.index, self.wall_index, n, self.totals, self.motion, self.stale),
+                inputs=(self.grid.id, wall_grid, x, wall_x if wall_x is not None else x, self.radius, self.order,
+                        self.new_index, self.view),
+                outputs=(self.totals, self.motion, self.stale),
             )  # fmt: skip
 
     def invalidate(self) -> None:
-        """Ask for a rebuild at the next substep (particles were added)."""
+        """Ask for a rebuild at the next substep (particles were added, or the lists were resized)."""
         self.stale.fill_(1)
 
-    def pairs(self) -> tuple[int, int]:
-        """(fluid, wall) pairs of the last build; reading them synchronises with the device."""
+    def most(self) -> tuple[int, int]:
+        """(fluid, wall) neighbours of the fullest row of the last build (synchronises)."""
         fluid, wall = (int(t) for t in self.totals.numpy()[:2])
         return fluid, wall
 
     def overflowed(self) -> bool:
-        """Whether a build since :meth:`clear_overflow` cut a list."""
+        """Whether a build since :meth:`clear_overflow` had a row with more neighbours than slots."""
         return bool(self.totals.numpy()[2])
 
     def clear_overflow(self) -> None:
-        wp.copy(self.totals, wp.zeros(3, dtype=int, device=self.device), dest_offset=2, count=3)
+        self.totals[2:].zero_()
+
+    def fit(self, most: tuple[int, int]) -> bool:
+        """Slots for rows of ``most`` neighbours with headroom: fewer at the start (a first build
+        measured them), more after an overflow; True if the lists were reallocated (and must be
+        built again; a captured graph that refers to them is stale)."""
+        want = tuple(slots_for(m) for m in most)
+        if want == self.slots:
+            return False
+        self._allocate(*want)
+        self.invalidate()
+        return True
 
     def grow_to_fit(self) -> None:
-        """After an overflowing build: lists with room for the most pairs of any build since
-        :meth:`clear_overflow`, with headroom."""
-        fluid, wall = (int(t) for t in self.totals.numpy()[3:])
-        for name, pairs in zip(("index", "wall_index"), (fluid, wall)):
-            if pairs > len(getattr(self, name)):
-                setattr(self, name, wp.zeros(math.ceil(LIST_HEADROOM * pairs), dtype=int, device=self.device))
-        self._set_view()
-        self.invalidate()
+        """After an overflowing chunk: slots for the fullest row of any build since
+        :meth:`clear_overflow`."""
+        most = (int(t) for t in self.totals.numpy()[3:])
+        self.fit(tuple(max(m, s) for m, s in zip(most, self.slots)))
 
-    def ensure_capacity(self, expected: tuple[int, int]) -> bool:
-        """Grow the lists so that ``expected`` pairs fill at most ``LIST_GROW_AT`` of them; True if
-        they were reallocated (a captured graph that refers to them is then stale)."""
-        grown = False
-        for name, pairs in zip(("index", "wall_index"), expected):
-            if pairs > LIST_GROW_AT * len(getattr(self, name)):
-                setattr(self, name, wp.zeros(max(math.ceil(LIST_HEADROOM * pairs), 1), dtype=int, device=self.device))
-                grown = True
-        if grown:
-            self._set_view()
-        return grown
+    def nbytes_per_particle(self) -> float:
+        """Device bytes per particle: the lists' slots and four int32 rows."""
+        return 4.0 * (sum(self.slots) + 4)
 
-    def nbytes_per_particle(self, count: int) -> float:
-        """Device bytes per active particle: six int32 rows and the two lists."""
-        return 6 * 4 + 4.0 * (len(self.index) + len(self.wall_index)) / max(count, 1)
+
+def slots_for(neighbours: int) -> int:
+    """List slots for rows of up to ``neighbours`` neighbours: ``LIST_HEADROOM`` more, at least 4."""
+    return max(4, math.ceil(LIST_HEADROOM * neighbours))
+
+
+def lattice_neighbours(spacing: float, radius: float) -> int:
+    """Points of a cubic lattice within ``radius`` of one of them (itself excluded)."""
+    k = math.ceil(radius / spacing)
+    g = np.arange(-k, k + 1) * spacing
+    r2 = (g[:, None, None] ** 2 + g[None, :, None] ** 2 + g[None, None, :] ** 2).ravel()
+    return int((r2 < radius * radius).sum()) - 1

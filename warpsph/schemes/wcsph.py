@@ -13,7 +13,7 @@ import functools
 import warp as wp
 
 from warpsph.core.accelerations import acceleration_kernel, normals_kernel
-from warpsph.core.neighbors import Neighbors, fluid_end, minimum_image, wall_end
+from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor, minimum_image, wall_count, wall_neighbor
 from warpsph.core.terms import SphParams, Terms, ramped_gravity
 from warpsph.forces.boundary_adami2012 import wall_pressure_term
 from warpsph.forces.pressure import linear_pressure, tait_pressure
@@ -55,8 +55,8 @@ def density_kernel(terms: Terms) -> wp.Kernel:
         rho = float(0.0)
         if wp.static(summation):
             rho = params.mass * spiky(0.0, h)
-        for s in range(nbrs.first[i] - nbrs.count[i], fluid_end(nbrs, i)):
-            j = nbrs.index[s]
+        for s in range(fluid_count(nbrs, i)):
+            j = fluid_neighbor(nbrs, i, s)
             d = xi - x[j]
             if wp.static(periodic):
                 d = minimum_image(d, nbrs.period)
@@ -65,8 +65,8 @@ def density_kernel(terms: Terms) -> wp.Kernel:
             else:
                 rho += params.mass * wp.dot(vi - v[j], params.gradient_scale * spiky_gradient(d, wp.length(d), h))
         if wp.static(boundary):
-            for s in range(nbrs.wall_first[i] - nbrs.wall_count[i], wall_end(nbrs, i)):
-                b = nbrs.wall_index[s]
+            for s in range(wall_count(nbrs, i)):
+                b = wall_neighbor(nbrs, i, s)
                 d = xi - wall_x[b]
                 if wp.static(periodic):
                     d = minimum_image(d, nbrs.period)
@@ -87,8 +87,8 @@ def density_kernel(terms: Terms) -> wp.Kernel:
         pressure[i] = p
         if wp.static(boundary):
             g = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
-            for s in range(nbrs.wall_first[i] - nbrs.wall_count[i], wall_end(nbrs, i)):
-                b = nbrs.wall_index[s]
+            for s in range(wall_count(nbrs, i)):
+                b = wall_neighbor(nbrs, i, s)
                 d = xi - wall_x[b]
                 if wp.static(periodic):
                     d = minimum_image(d, nbrs.period)
