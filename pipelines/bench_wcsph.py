@@ -68,9 +68,10 @@ def mean_neighbors(x: wp.array, h: float) -> float:
     return float(count.numpy().mean())
 
 
-def timed(step, calls: int, device, per_call: int = 1) -> float:
-    """Seconds per substep after one warm-up call (compilation, graph capture)."""
-    step()
+def timed(step, calls: int, device, per_call: int = 1, warmup: int = 1) -> float:
+    """Seconds per substep after ``warmup`` calls (compilation, graph capture, list cadence)."""
+    for _ in range(warmup):
+        step()
     wp.synchronize_device(device)
     start = time.perf_counter()
     for _ in range(calls):
@@ -135,7 +136,14 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
             neighbors = mean_neighbors(solver.state.x, h)
             ref_s = timed(ref.substep, substeps, solver.device)
         chunk = min(MAX_CHUNK, substeps)
-        ours_s = timed(lambda s=solver, k=chunk: s.run_chunk(k), max(1, substeps // chunk), solver.device, chunk)
+        # warm-up: compile, capture, and let the list cadence settle (it doubles every 4 clean chunks)
+        ours_s = timed(
+            lambda s=solver, k=chunk: s.run_chunk(k),
+            max(2, substeps // chunk),
+            solver.device,
+            chunk,
+            warmup=20 if solver.device.is_cuda else 1,
+        )
         rows.append(
             {
                 "device": solver.device.name,
@@ -150,6 +158,7 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
                 "ref_mps": solver.count / ref_s / 1e6,
                 "ratio": ours_s / ref_s,
                 "bytes_per_particle": round(solver.nbytes_per_particle()),
+                "substeps_per_list_build": solver.cadence if solver.device.is_cuda else None,
             }
         )
     return rows

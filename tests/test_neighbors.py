@@ -185,3 +185,19 @@ def test_periodic_axes_are_checked_before_anything_runs():
         load_scene("configs/dam_break.yaml", ["periodic=[z]", "container.max=[0.4, 0.17145, 0.0153]"])
     with pytest.raises(ConfigError, match="axis-aligned box"):
         load_scene("configs/candy_ocean.yaml", ["periodic=[x]"])
+
+
+def test_a_chunk_that_used_stale_lists_is_redone_at_a_shorter_cadence():
+    """The GPU's way (lists rebuilt every ``cadence`` substeps in a captured graph), run on the CPU:
+    a cadence too long for the flow is caught, the chunk redone, and the result is the exact one."""
+    scene = load_scene("configs/dam_break.yaml", ["device=cpu", "particles.spacing=0.005715",
+                                                  "fluid_blocks.0.max=[0.05715, 0.1143, 0.02286]",
+                                                  "container.max=[0.4, 0.17145, 0.02286]"])  # fmt: skip
+    exact, fixed = build_solver(scene), build_solver(scene)
+    fixed.exact_rebuilds, fixed.cadence = False, 64
+    for sim in (exact, fixed):
+        sim.advance_to(0.08)
+    assert fixed.cadence < 64  # the flow outran a build every 64 substeps
+    assert fixed.steps == exact.steps
+    front = [np.sort(s.field("position")[:, 0])[-20:] for s in (exact, fixed)]
+    np.testing.assert_allclose(front[1], front[0], atol=0.02 * 0.005715)

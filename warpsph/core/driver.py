@@ -30,6 +30,7 @@ from warpsph.timestep import TimeStepLimits, choose_time_step
 
 MAX_CHUNK = 64
 GRAPH_SIZES = (64, 16, 4, 1)  # substeps per captured graph
+MAX_CADENCE = 16  # most substeps per neighbour-list build in a captured graph
 
 
 @dataclass
@@ -89,11 +90,7 @@ class Simulation:
                 one = (wp.zeros(1, dtype=wp.vec3), wp.zeros(1, dtype=wp.vec3), wp.zeros(1, dtype=float))
                 self.walls_view = WallArrays(*one, wp.zeros(1, dtype=wp.vec2))
             gate_speed = max((float(np.linalg.norm(g.velocity)) for g in scene.gates), default=0.0)
-            # On a GPU the lists are rebuilt every substep inside the captured graph: CUDA cannot
-            # instantiate the grid's sort inside a conditional node, and a build is cheap there.
-            self.neighbors = NeighborSearch(
-                layout, h, capacity, self.device, gate_speed, self.device.is_cuda, spacing=spacing
-            )
+            self.neighbors = NeighborSearch(layout, h, capacity, self.device, gate_speed, spacing=spacing)
         self.domain, self.domain_box = make_domain(scene, container)
         self.origin = np.zeros(3) if container is None else np.asarray(container.bounds()[0])
         self.limits = TimeStepLimits.from_scene(scene, sound_speed(scene))
@@ -103,6 +100,8 @@ class Simulation:
         self.next_id = self.state.count
         self._last_dt = self.limits.max_dt
         self.graphs = self.device.is_cuda  # run chunks as captured CUDA graphs
+        self.cadence, self._clean_chunks = 1, 0  # substeps per list build in a graph
+        self.exact_rebuilds = not self.device.is_cuda  # without graphs: rebuild when the device flag says
         self._graphs: dict[int, wp.Graph] = {}
         self._graph_key: tuple | None = None
         self._sized = False  # whether the lists' slots were fitted to a first build
@@ -147,22 +146,34 @@ class Simulation:
         self.neighbors.clear_overflow()
         while True:
             self._run(substeps)
-            if not self.neighbors.overflowed():
+            overflowed, stale = self.neighbors.flags()
+            if not (overflowed or stale):
+                self._clean_chunks += 1
+                if self._clean_chunks >= 4 and self.cadence < MAX_CADENCE:
+                    self.cadence, self._clean_chunks = 2 * self.cadence, 0
                 return
             self.steps -= substeps
             self.state.restore()
             for array, copy in zip(small, saved):
                 wp.copy(array, copy)
-            self.neighbors.grow_to_fit()
+            if overflowed:
+                self.neighbors.grow_to_fit()
+            if stale:
+                self.cadence, self._clean_chunks = max(1, self.cadence // 2), 0
             self.neighbors.clear_overflow()
 
-    def _substep(self) -> None:
+    def _substep(self, rebuild: bool | None = None) -> None:
+        """One substep; its neighbour lists are rebuilt when stale (``rebuild`` None: a device
+        flag decides), or on a fixed cadence in a captured graph (True: rebuild; False: reuse,
+        recording whether they were stale)."""
         if self.walls is not None:
             self.walls.move_gates(self.clock)
-        if self.neighbors.every_substep:
+        if rebuild is None:
+            wp.capture_if(self.neighbors.stale, on_true=self._rebuild)
+        elif rebuild:
             self._rebuild()
         else:
-            wp.capture_if(self.neighbors.stale, on_true=self._rebuild)
+            self.neighbors.check_fresh()
         self.scheme.accelerations(self)
         nbrs = self.neighbors
         wp.launch(choose_time_step, 1, inputs=(self.stats, self.clock, self.limits, nbrs.motion, nbrs.stale))
@@ -191,8 +202,8 @@ class Simulation:
         """``substeps`` substeps toward clock[2]: as captured graphs on a GPU, else one by one."""
         with wp.ScopedDevice(self.device):
             if not self.graphs:
-                for _ in range(substeps):
-                    self._substep()
+                for k in range(substeps):
+                    self._substep(None if self.exact_rebuilds else k % self.cadence == 0)
             else:
                 left = substeps
                 for size in GRAPH_SIZES:
@@ -210,18 +221,19 @@ class Simulation:
         self.steps += substeps
 
     def _graph(self, size: int) -> wp.Graph:
-        """The captured graph of ``size`` substeps (a rebuild in it is a conditional node). A graph
-        refers to the arrays and launch sizes it was captured with: all are dropped when the active
-        count changes or the lists grow."""
+        """The captured graph of ``size`` substeps, rebuilding the lists every ``cadence`` of them
+        (CUDA cannot instantiate the grid's sort inside a conditional node; a chunk that used stale
+        lists is redone at a shorter cadence). A graph refers to the arrays and launch sizes it was
+        captured with: all are dropped when the active count changes or the lists grow."""
         key = (self.state.count, id(self.neighbors.view.index), id(self.neighbors.view.wall_index))
         if key != self._graph_key:
             self._graphs, self._graph_key = {}, key
-        if size not in self._graphs:
+        if (size, self.cadence) not in self._graphs:
             with wp.ScopedCapture(device=self.device) as capture:
-                for _ in range(size):
-                    self._substep()
-            self._graphs[size] = capture.graph
-        return self._graphs[size]
+                for k in range(size):
+                    self._substep(rebuild=k % self.cadence == 0)
+            self._graphs[size, self.cadence] = capture.graph
+        return self._graphs[size, self.cadence]
 
     # -- neighbour-list capacity, checked between chunks ---------------------------------------
     def _size_lists(self) -> None:
@@ -272,4 +284,4 @@ class Simulation:
 
     def nbytes_per_particle(self) -> float:
         """Device bytes per particle of the state and the neighbour lists (grid buckets aside)."""
-        return self.state.nbytes_per_particle() + self.neighbors.nbytes_per_particle(self.state.count)
+        return self.state.nbytes_per_particle() + self.neighbors.nbytes_per_particle()

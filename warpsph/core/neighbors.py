@@ -221,6 +221,12 @@ def record_travel(motion: wp.array(dtype=float), stale: wp.array(dtype=int), spe
         stale[0] = 1
 
 
+@wp.kernel(enable_backward=False)
+def used_stale(stale: wp.array(dtype=int), totals: wp.array(dtype=int)):
+    if stale[0] != 0:
+        totals[5] = 1
+
+
 class NeighborSearch:
     """The fluid's hash grid, the cell-order permutation and the Verlet lists (``slots`` per row),
     with the distance travelled since they were built (``motion`` = travel, s/2, fastest gate
@@ -233,19 +239,17 @@ class NeighborSearch:
         capacity: int,
         device,
         wall_speed: float = 0.0,
-        every_substep: bool = False,
         spacing: float | None = None,
     ):
         self.layout, self.h, self.device, self.capacity = layout, support_radius, device, capacity
-        self.every_substep = every_substep  # rebuilt every substep: no skin needed
-        self.radius = support_radius * (1.0 if every_substep else 1.0 + SKIN)
+        self.radius = support_radius * (1.0 + SKIN)
         lattice = lattice_neighbours(spacing or 0.5 * support_radius, self.radius)
         with wp.ScopedDevice(device):
             self.grid = layout.make_grid(device)
             self.grid.reserve(max(capacity, 1))
             self.order = wp.zeros(capacity, dtype=int)
             self.new_index = wp.zeros(capacity, dtype=int)
-            self.totals = wp.zeros(5, dtype=int)
+            self.totals = wp.zeros(6, dtype=int)  # see fill_lists; [5]: stale lists were used
             self.motion = wp.array([0.0, 0.5 * SKIN * support_radius, wall_speed], dtype=float)
             self.stale = wp.ones(1, dtype=int)
             self.view = Neighbors()
@@ -294,6 +298,16 @@ class NeighborSearch:
     def overflowed(self) -> bool:
         """Whether a build since :meth:`clear_overflow` had a row with more neighbours than slots."""
         return bool(self.totals.numpy()[2])
+
+    def flags(self) -> tuple[bool, bool]:
+        """(a build overflowed, a substep used stale lists) since :meth:`clear_overflow`."""
+        totals = self.totals.numpy()
+        return bool(totals[2]), bool(totals[5])
+
+    def check_fresh(self) -> None:
+        """Record whether the lists are used although stale (a substep that does not rebuild them
+        on a fixed cadence; the driver then redoes the chunk rebuilding more often)."""
+        wp.launch(used_stale, 1, inputs=(self.stale,), outputs=(self.totals,), device=self.device)
 
     def clear_overflow(self) -> None:
         self.totals[2:].zero_()
