@@ -6,11 +6,12 @@ python - <<'PY'
 import time, numpy as np, warp as wp
 from warpsph.config import load_scene
 from warpsph.run import build_solver
-for device in ("cuda:0", "cpu"):
+for device in ("cuda:0",):
     for extra in ([], ["periodic=[z]"]):
         s = build_solver(load_scene("configs/dam_break.yaml", ["time.end_time=0.1", *extra]), device)
         t0 = time.perf_counter(); s.advance_to(0.1); el = time.perf_counter() - t0
         x = s.field("position")
-        print(device, extra, f"steps {s.steps} wall {el:.2f} s front {x[:, 0].max():.5f} ymean {x[:, 1].mean():.6f}", flush=True)
+        print(device, extra, f"steps {s.steps} wall {el:.2f} s front {x[:, 0].max():.5f} ymean {x[:, 1].mean():.6f} "
+              f"substeps per list build {s.cadence}", flush=True)
 PY
 python pipelines/bench_wcsph.py --device cuda:0 --sizes "$@" --substeps 128 --out "${OUT:-outputs}/bench"

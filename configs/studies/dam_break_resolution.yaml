@@ -1,12 +1,13 @@
-# Martin & Moyce dam break at five particle spacings (a/10 … a/40), in a quasi-2D slab that stays
-# four particles thick at every spacing (a slab two or three particles thick is slowed by its
-# front and back walls, which flatters coarse runs), against wall time. Curves: free-slip walls
-# at c = 20 m/s, the same at c = 40 m/s, and walls with friction (Akinci 2012 eq. 11, α_w = 0.02).
+# Martin & Moyce dam break at five particle spacings (a/10 … a/40), in a quasi-2D slab four
+# particles thick and periodic across its depth (z): no front and back walls to slow it or to
+# carry friction, so the curves are convergence studies. Against wall time. Curves: free-slip walls
+# at c = 20 m/s, the same at c = 40 m/s, and walls with friction (Akinci 2012 eq. 11, α_w = 0.02;
+# the floor and the back wall only).
 name: dam_break_resolution
 scene: ../dam_break.yaml
 metric: dam_break_front
 reference: martin_moyce
-set: {time.end_time: 0.2, time.fps: 100}
+set: {time.end_time: 0.2, time.fps: 100, periodic: [z]}
 curves:
   free_slip_c20: {}
   free_slip_c40: {physics.eos.speed_of_sound: 40.0}
