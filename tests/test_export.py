@@ -211,7 +211,7 @@ def test_really_full_filesystem_is_exit_2(tmp_path):
 
 
 def test_files_get_the_mode_a_plain_open_would_give(tmp_path):
-    from warpsph.io.atomic import _UMASK, atomic_write_bytes
+    from warpsph.atomic import _UMASK, atomic_write_bytes
 
     atomic_write_bytes(tmp_path / "f.bin", b"x")
     assert (tmp_path / "f.bin").stat().st_mode & 0o777 == 0o666 & ~_UMASK

@@ -64,3 +64,16 @@ def test_gates_need_a_container_and_a_support_radius_of_thickness():
     scene["gates"][0]["max"][0] = A + 0.5 * DX
     with pytest.raises(ConfigError, match="gates.0: thinner than the support radius"):
         scene_from_dict(scene)
+
+
+def test_a_gate_pushing_into_still_fluid_compresses_it_in_the_continuity_density():
+    """A gate moving into fluid at rest (no gravity): Σ_b Ψ_b (v_i − v_b)·∇W_ib > 0 raises the
+    density beside it; a wall taken to be at rest would leave it at ρ0."""
+    solver = build_solver(dam_break(gate((-0.5, 0.0, 0.0)), "physics.density=continuity", "physics.gravity=[0, 0, 0]"))
+    for _ in range(3):
+        solver.substep(1.0)
+    x, rho = solver.field("position"), solver.field("density")
+    beside = x[:, 0] > A - 2 * DX
+    far = x[:, 0] < A - 5 * DX
+    assert rho[beside].mean() > 1000.0 * (1 + 1e-4)
+    np.testing.assert_allclose(rho[far], 1000.0, rtol=1e-6)

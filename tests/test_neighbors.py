@@ -64,8 +64,10 @@ def assert_lists_match_brute_force(sim: Simulation):
     x = sim.field("position").astype(np.float64)
     period, radius = sim.neighbors.layout.period, sim.neighbors.radius
     fluid, walls = lists(sim)
-    wall_x = sim.walls.x.numpy().astype(np.float64)
-    for got_lists, y, same in ((fluid, x, True), (walls, wall_x, False)):
+    pairs = [(fluid, x, True)]
+    if sim.walls is not None:
+        pairs.append((walls, sim.walls.x.numpy().astype(np.float64), False))
+    for got_lists, y, same in pairs:
         inner = brute_force(x, y, radius * (1 - 1e-5), period, same)
         outer = brute_force(x, y, radius * (1 + 1e-5), period, same)
         for got, low, high in zip(got_lists, inner, outer):
@@ -84,6 +86,19 @@ def test_lists_hold_exactly_the_pairs_within_the_list_radius(periodic):
     if periodic:  # particles at the x = 0 face see those at x = L through it
         edge = int(np.argmin(x[:, 0]))
         assert (x[fluid[edge], 0] > 0.05).any()
+
+
+def test_lists_are_right_for_a_cloud_wider_than_the_hash_table():
+    """No container: 128 buckets per axis, so cells far apart share buckets (the table wraps)."""
+    rng = np.random.default_rng(5)
+    x = rng.uniform(-1.5, 1.5, (3000, 3)) * [1.0, 0.01, 0.01]  # a line of clusters 150 h long
+    x[:1500] = rng.uniform(0.0, 0.03, (1500, 3))  # and a dense clump
+    scene = scene_from_dict({"name": "cloud", "device": "cpu", "particles": {"spacing": DX},
+                             "fluid_blocks": [{"min": [0, 0, 0], "max": [0.01, 0.01, 0.01]}],
+                             "physics": {"gravity": [0, 0, 0]}, "time": {"end_time": 1.0}})  # fmt: skip
+    sim = Simulation(scene, x, np.zeros_like(x))
+    assert sim.neighbors.layout.dims == (128, 128, 128)
+    assert_lists_match_brute_force(sim)
 
 
 def test_lists_are_right_after_an_emitter_adds_particles():
@@ -140,16 +155,20 @@ def test_periodic_slab_front_within_two_percent_of_the_walled_slab():
     assert abs(fronts["periodic"] / fronts["walls"] - 1.0) < 0.02
 
 
-def test_wall_forces_from_the_lists_equal_a_full_wall_pass():
-    """Accelerations of the first substep against numpy over every wall particle (Adami 2012
-    pressure extrapolated from all fluid, the symmetric pressure force against all walls)."""
-    scene = box_scene(jitter=0.2, block_max=(0.06, 0.06, 0.06))
+@pytest.mark.parametrize("ramp", [False, True])
+def test_wall_forces_from_the_lists_equal_a_full_wall_pass(ramp):
+    """Accelerations against numpy over every wall particle (Adami 2012 pressure extrapolated from
+    all fluid, the symmetric pressure force against all walls); halfway through a gravity ramp, the
+    walls' extrapolated pressure feels the same half gravity as the fluid."""
+    scene = box_scene(jitter=0.2, block_max=(0.06, 0.06, 0.06), gravity_ramp_time=0.5 if ramp else 0.0)
     sim = build_solver(scene)  # sizes the lists
     sim._rebuild()  # builds them and gathers the state in their order
+    if ramp:
+        sim.clock.assign(np.array([0.25, 0.0, 1.0]))  # g(T/2) = ½ g (Adami 2012 §6.1)
     sim.scheme.accelerations(sim)
     x = sim.field("position").astype(np.float64)
     wall_x = sim.walls.x.numpy().astype(np.float64)
-    h, rho0, g = 2 * DX, 1000.0, np.array([0.0, -9.81, 0.0])
+    h, rho0, g = 2 * DX, 1000.0, np.array([0.0, -9.81, 0.0]) * (0.5 if ramp else 1.0)
     mass = rho0 / lattice_spiky_sum(DX, h)
     scale = 1.0 / lattice_gradient_moment(DX, h)
 
@@ -177,6 +196,11 @@ def test_wall_forces_from_the_lists_equal_a_full_wall_pass():
     touched = np.unique(np.concatenate(lists(sim)[1]))
     assert len(touched) < 0.5 * len(wall_x)  # the lists skip most of the container's wall particles
     np.testing.assert_allclose(sim.field("density"), rho, rtol=1e-4)
+    sums = sim.walls.sums.numpy().astype(np.float64)
+    touched_by_fluid = sums[:, 1] > 0
+    np.testing.assert_array_equal(touched_by_fluid, den > 0)
+    p_lists = np.maximum(sums[touched_by_fluid, 0] / sums[touched_by_fluid, 1], 0.0)
+    np.testing.assert_allclose(p_lists, p_wall[den > 0], rtol=1e-3, atol=1e-4 * p_wall.max())
     np.testing.assert_allclose(sim.field("acceleration"), a, atol=1e-3 * np.abs(a).max())
 
 

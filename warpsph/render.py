@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
+from warpsph.atomic import atomic_path
 from warpsph.color import color_centre, position_color_kernel, velocity_color_kernel
 from warpsph.config import Color, Render, Scene
 from warpsph.errors import ConfigError
-from warpsph.io.atomic import atomic_path
 from warpsph.shapes import ContainerGeometry
 
 GL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri"

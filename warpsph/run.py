@@ -14,6 +14,7 @@ import yaml
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 import warpsph
+from warpsph.atomic import atomic_write_bytes, atomic_write_json
 from warpsph.color import color_centre, position_color_kernel, velocity_color_kernel
 from warpsph.config import Scene, frame_count
 from warpsph.core.driver import Simulation
@@ -21,7 +22,6 @@ from warpsph.device import resolve_device
 from warpsph.errors import ConfigError, OutputError, SimulationDiverged
 from warpsph.forces.pressure import hydrostatic_density
 from warpsph.geometry import sample_fluid_block
-from warpsph.io.atomic import atomic_write_bytes, atomic_write_json
 from warpsph.io.sinks import wants_sinks
 from warpsph.io.writer import open_writer
 from warpsph.monitor import HealthMonitor

@@ -15,24 +15,22 @@ FIELDS = {"position": "x", "velocity": "v", "density": "density", "pressure": "p
 
 
 @wp.kernel(enable_backward=False)
-def gather_state(
-    order: wp.array(dtype=int),
-    x: wp.array(dtype=wp.vec3),
-    v: wp.array(dtype=wp.vec3),
-    density: wp.array(dtype=float),
-    ids: wp.array(dtype=wp.int32),
-    x_out: wp.array(dtype=wp.vec3),
-    v_out: wp.array(dtype=wp.vec3),
-    density_out: wp.array(dtype=float),
-    ids_out: wp.array(dtype=wp.int32),
-):
-    """Row k of the outputs ← row order[k] of the inputs (the state carried from step to step)."""
+def gather_vec3(order: wp.array(dtype=int), source: wp.array(dtype=wp.vec3), out: wp.array(dtype=wp.vec3)):
+    """out[k] ← source[order[k]]."""
     k = wp.tid()
-    i = order[k]
-    x_out[k] = x[i]
-    v_out[k] = v[i]
-    density_out[k] = density[i]
-    ids_out[k] = ids[i]
+    out[k] = source[order[k]]
+
+
+@wp.kernel(enable_backward=False)
+def gather_float(order: wp.array(dtype=int), source: wp.array(dtype=float), out: wp.array(dtype=float)):
+    k = wp.tid()
+    out[k] = source[order[k]]
+
+
+@wp.kernel(enable_backward=False)
+def gather_int(order: wp.array(dtype=int), source: wp.array(dtype=wp.int32), out: wp.array(dtype=wp.int32)):
+    k = wp.tid()
+    out[k] = source[order[k]]
 
 
 class ParticleState:
@@ -59,18 +57,25 @@ class ParticleState:
             self.pressure = wp.zeros(capacity, dtype=float)
             self.accel = wp.zeros(capacity, dtype=wp.vec3)
             self.normal = wp.zeros(capacity, dtype=wp.vec3) if normals else None
-            self._spare = tuple(wp.empty_like(a) for a in (self.x, self.v, self.density, self.ids))
+            self._id_scratch = wp.empty_like(self.ids)
             self._saved = tuple(wp.empty_like(a) for a in (self.x, self.v, self.density, self.ids))
 
     def reorder(self, order: wp.array) -> None:
-        """Gather the carried state (x, v, ρ, ids) in ``order`` (no host synchronisation). The arrays
-        stay the same (gathered into a spare, then copied back), so captured graphs that refer to
-        them stay valid whether or not a reorder ran."""
-        state = (self.x, self.v, self.density, self.ids)
+        """Gather the carried state (x, v, ρ, ids) in ``order`` (no host synchronisation). The
+        acceleration and pressure arrays, which every step recomputes before it reads them, serve
+        as the gather's scratch (then zeroed), so the state needs no second copy of itself; its
+        arrays stay the same, and captured graphs that refer to them stay valid."""
         n = self.count
-        wp.launch(gather_state, n, inputs=(order, *state), outputs=self._spare, device=self.device)
-        for target, gathered in zip(state, self._spare):
-            wp.copy(target, gathered, count=n)
+        for source, scratch, gather in (
+            (self.x, self.accel, gather_vec3),
+            (self.v, self.accel, gather_vec3),
+            (self.density, self.pressure, gather_float),
+            (self.ids, self._id_scratch, gather_int),
+        ):
+            wp.launch(gather, n, inputs=(order, source), outputs=(scratch,), device=self.device)
+            wp.copy(source, scratch, count=n)
+        self.accel.zero_()
+        self.pressure.zero_()
 
     def save(self) -> None:
         """Copy the carried state aside (the start of a chunk that may have to be redone)."""
@@ -100,7 +105,7 @@ class ParticleState:
         return getattr(self, FIELDS[name])[: self.count].numpy()
 
     def nbytes_per_particle(self) -> int:
-        arrays = [self.x, self.v, self.density, self.ids, self.pressure, self.accel, *self._spare, *self._saved]
+        arrays = [self.x, self.v, self.density, self.ids, self.pressure, self.accel, self._id_scratch, *self._saved]
         if self.normal is not None:
             arrays.append(self.normal)
         return sum(a.capacity for a in arrays) // max(self.capacity, 1)

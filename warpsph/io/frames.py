@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from warpsph.io.atomic import atomic_write_bytes
+from warpsph.atomic import atomic_write_bytes
 
 
 class NpzSink:

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom, Vt
 
+from warpsph.atomic import atomic_path
 from warpsph.config import Scene
-from warpsph.io.atomic import atomic_path
 from warpsph.shapes import ContainerGeometry
 
 PARTICLES = "/World/Fluid"

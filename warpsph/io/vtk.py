@@ -18,8 +18,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from warpsph.atomic import atomic_path, atomic_write_bytes
 from warpsph.config import Scene
-from warpsph.io.atomic import atomic_path, atomic_write_bytes
 from warpsph.shapes import ContainerGeometry
 
 
