@@ -51,6 +51,13 @@ def lists(sim: Simulation):
         counts, flat = count.numpy()[:n], index.numpy()
         assert (counts <= slots).all()  # nothing was cut
         rows.append([np.sort(flat[i * row + np.arange(c) * slot]) for i, c in enumerate(counts)])
+    if nb.half:  # each fluid pair once, in its first row: every listed row is later, and both ways
+        assert all((got > i).all() for i, got in enumerate(rows[0]))  # are the whole neighbourhood
+        both = [list(got) for got in rows[0]]
+        for i, got in enumerate(rows[0]):
+            for j in got:
+                both[j].append(i)
+        rows[0] = [np.sort(np.array(b, dtype=int)) for b in both]
     return rows
 
 

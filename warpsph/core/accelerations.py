@@ -22,8 +22,11 @@ from warpsph.timestep import MAX_ACCEL2
 
 
 @functools.cache
-def normals_kernel(periodic: bool) -> wp.Kernel:
-    """Akinci 2013 eq. 3: n_i = h Σ_j m_j/ρ_j ∇W_ij (points into the fluid, |n| ~ 1 at the surface)."""
+def normals_kernel(periodic: bool, half: bool) -> wp.Kernel:
+    """Akinci 2013 eq. 3: n_i = h Σ_j m_j/ρ_j ∇W_ij (points into the fluid, |n| ~ 1 at the surface).
+
+    ``half`` (pairs listed once, threads run in order): ``normal`` starts zeroed and collects the
+    shares of earlier rows; each pair adds j's share to row j."""
 
     @wp.kernel(enable_backward=False, module="unique")
     def surface_normals(
@@ -37,22 +40,29 @@ def normals_kernel(periodic: bool) -> wp.Kernel:
         xi = x[i]
         h = params.support_radius
         n = wp.vec3(0.0)
+        if wp.static(half):
+            n = normal[i]
         for s in range(fluid_count(nbrs, i)):
             j = fluid_neighbor(nbrs, i, s)
             d = xi - x[j]
             if wp.static(periodic):
-                d = minimum_image(d, nbrs.period)
+                d = minimum_image(d, nbrs.period, nbrs.inv_period)
             r2 = wp.dot(d, d)
             if r2 < h * h:
                 n += surface_normal_term(d, r2, h, params.mass, density[j])
+                if wp.static(half):
+                    wp.atomic_add(normal, j, surface_normal_term(-d, r2, h, params.mass, density[i]))
         normal[i] = n
 
     return surface_normals
 
 
 @functools.cache
-def acceleration_kernel(terms: Terms, with_pressure: bool) -> wp.Kernel:
+def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Kernel:
     """a_i = g + (pressure) + (viscosity) + (artificial viscosity) + (surface tension) + (walls), m/s².
+
+    ``half`` (pairs listed once, threads run in order): ``accel`` starts zeroed and collects the
+    opposite pair forces of earlier rows (equal masses: a_j −= a_ij, each term is antisymmetric).
 
     Wall pressure p_b is Adami 2012 eq. 27, accumulated by the scheme's density pass into
     ``wall_sums`` = (Σ_f (p_f + ρ_f g·r_bf) W_bf, Σ_f W_bf) for the walls fluid touches.
@@ -91,6 +101,8 @@ def acceleration_kernel(terms: Terms, with_pressure: bool) -> wp.Kernel:
             p_i = pressure[i]
         h = params.support_radius
         a = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
+        if wp.static(half):
+            a += accel[i]
         surface_i = bool(True)
         n_i = wp.vec3(0.0)
         if wp.static(tension):
@@ -101,21 +113,22 @@ def acceleration_kernel(terms: Terms, with_pressure: bool) -> wp.Kernel:
             j = fluid_neighbor(nbrs, i, s)
             d = xi - x[j]
             if wp.static(periodic):
-                d = minimum_image(d, nbrs.period)
+                d = minimum_image(d, nbrs.period, nbrs.inv_period)
             r2 = wp.dot(d, d)
             if r2 < h * h:
                 r = wp.sqrt(r2)
                 rho_j = density[j]
                 v_j = v[j]
                 grad_w = params.gradient_scale * spiky_gradient(d, r, h)
+                f = wp.vec3(0.0)  # the pair's a_ij
                 if wp.static(with_pressure):
-                    a += pressure_acceleration(params.mass, p_i, rho_i, pressure[j], rho_j, grad_w)
+                    f += pressure_acceleration(params.mass, p_i, rho_i, pressure[j], rho_j, grad_w)
                 if wp.static(viscous):
-                    a += viscosity_acceleration(
+                    f += viscosity_acceleration(
                         params.viscosity, params.mass, rho_i, rho_j, vi, v_j, viscosity_laplacian(r, h)
                     )
                 if wp.static(artificial):
-                    a += artificial_viscosity_acceleration(
+                    f += artificial_viscosity_acceleration(
                         params.artificial_viscosity, params.sound_speed, 0.5 * h,
                         params.mass, rho_i, rho_j, d, vi - v_j, grad_w,
                     )  # fmt: skip
@@ -124,16 +137,19 @@ def acceleration_kernel(terms: Terms, with_pressure: bool) -> wp.Kernel:
                     # a pair acts when either particle is at the surface (|n| > l, Wang 2023): the
                     # same test from both sides, so the pair forces stay opposite (momentum kept)
                     if surface_i or wp.length(n_j) > params.surface_threshold:
-                        a += surface_tension_acceleration(
+                        f += surface_tension_acceleration(
                             params.surface_tension, params.rest_density, params.mass,
                             rho_i, rho_j, d, r, n_i, n_j, h,
                         )  # fmt: skip
+                a += f
+                if wp.static(half):
+                    wp.atomic_sub(accel, j, f)
         if wp.static(boundary):
             for s in range(wall_count(nbrs, i)):
                 b = wall_neighbor(nbrs, i, s)
                 d = xi - wall_x[b]
                 if wp.static(periodic):
-                    d = minimum_image(d, nbrs.period)
+                    d = minimum_image(d, nbrs.period, nbrs.inv_period)
                 r2 = wp.dot(d, d)
                 if r2 < h * h:
                     grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)

@@ -59,7 +59,7 @@ class Simulation:
         self.device = wp.get_device(resolve_device(device or scene.device))
         self.terms = Terms.from_scene(scene)
         self.params = make_params(scene)
-        self.scheme = WCSPH(self.terms)
+        self.scheme = WCSPH(self.terms, half=not self.device.is_cuda)
         spacing, h = scene.particles.spacing, scene.particles.support_radius
         self.emitters = [EmitterSchedule.from_emitter(e, spacing) for e in scene.emitters]
         capacity = len(positions) + sum(e.reserve for e in self.emitters)

@@ -37,12 +37,13 @@ TRAVEL, HALF_SKIN, WALL_SPEED = 0, 1, 2  # slots of NeighborSearch.motion
 
 
 @wp.func
-def minimum_image(d: wp.vec3, period: wp.vec3):
-    """d (m) wrapped into [−L/2, L/2] along each axis of period L > 0; axes with L = 0 unchanged."""
+def minimum_image(d: wp.vec3, period: wp.vec3, inverse_period: wp.vec3):
+    """d (m) wrapped into [−L/2, L/2] along each axis of period L > 0 (1/L given, m⁻¹); axes with
+    L = 0 unchanged."""
     out = d
     for a in range(3):
         if period[a] > 0.0:
-            out[a] = d[a] - period[a] * wp.round(d[a] / period[a])
+            out[a] = d[a] - period[a] * wp.round(d[a] * inverse_period[a])
     return out
 
 
@@ -114,7 +115,9 @@ class Neighbors:
     """Device view of the lists for kernels: row i's s-th fluid neighbour (s < min(count[i], slots))
     is ``index[i·row_stride + s·slot_stride]``; its wall neighbours likewise in ``wall_*``. Rows are
     contiguous on the CPU (row_stride = slots) and slots on a GPU (slot_stride = capacity, so the
-    threads of a warp read one line)."""
+    threads of a warp read one line). On the CPU, whose Warp back end runs a kernel's threads one
+    after the other in order, fluid pairs are listed once (``half``): a pass computes each pair
+    once and adds its opposite share to the later row, which has not run yet."""
 
     count: wp.array(dtype=int)
     index: wp.array(dtype=int)
@@ -127,6 +130,8 @@ class Neighbors:
     wall_row_stride: int
     wall_slot_stride: int
     period: wp.vec3  # m; 0 on axes that are not periodic
+    inv_period: wp.vec3  # 1/m; 0 on axes that are not periodic
+    half: int  # 1: each fluid pair is listed once, in the row of its first particle (CPU)
 
 
 @wp.func
@@ -172,8 +177,8 @@ def fill_lists(
     motion: wp.array(dtype=float),
     stale: wp.array(dtype=int),
 ):
-    """Row k's fluid neighbours (itself excluded) and wall particles within the list radius (m), in
-    sorted-row indices, in one hash-grid query each. totals = (most fluid neighbours of a row, most
+    """Row k's fluid neighbours (itself excluded; with ``half``, only those of a later row) and wall
+    particles within the list radius (m), in sorted-row indices, in one hash-grid query each. totals = (most fluid neighbours of a row, most
     wall neighbours) of this build, then an overflow flag and the same maxima since the driver
     cleared them: a row with more neighbours than slots keeps the first ones, and the driver redoes
     the chunk with more slots. Resets the distance travelled since the build."""
@@ -183,17 +188,18 @@ def fill_lists(
     r2 = radius * radius
     c = int(0)
     for j in wp.hash_grid_query(grid, xi, radius):
-        if j != i:
-            d = minimum_image(xi - x[j], nbrs.period)
+        row = new_index[j]
+        if row != k and (nbrs.half == 0 or row > k):
+            d = minimum_image(xi - x[j], nbrs.period, nbrs.inv_period)
             if wp.dot(d, d) < r2:
                 if c < nbrs.slots:
-                    nbrs.index[k * nbrs.row_stride + c * nbrs.slot_stride] = new_index[j]
+                    nbrs.index[k * nbrs.row_stride + c * nbrs.slot_stride] = row
                 c += 1
     nbrs.count[k] = c
     m = int(0)
     if wall_grid != wp.uint64(0):
         for b in wp.hash_grid_query(wall_grid, xi, radius):
-            d = minimum_image(xi - wall_x[b], nbrs.period)
+            d = minimum_image(xi - wall_x[b], nbrs.period, nbrs.inv_period)
             if wp.dot(d, d) < r2:
                 if m < nbrs.wall_slots:
                     nbrs.wall_index[k * nbrs.wall_row_stride + m * nbrs.wall_slot_stride] = b
@@ -256,6 +262,8 @@ class NeighborSearch:
             self.view.count = wp.zeros(capacity, dtype=int)
             self.view.wall_count = wp.zeros(capacity, dtype=int)
             self.view.period = wp.vec3(*layout.period)
+            self.view.inv_period = wp.vec3(*(1.0 / p if p > 0.0 else 0.0 for p in layout.period))
+            self.view.half = int(not wp.get_device(device).is_cuda)
         self._allocate(slots_for(lattice), slots_for(lattice))
 
     def _allocate(self, slots: int, wall_slots: int) -> None:

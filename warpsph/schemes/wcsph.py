@@ -21,7 +21,7 @@ from warpsph.kernels import spiky, spiky_gradient
 
 
 @functools.cache
-def density_kernel(terms: Terms) -> wp.Kernel:
+def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
     """ρ_i of every fluid particle, then p_i from the EOS (Pa), then p_i's share of the pressure of
     each wall particle within h (Adami 2012 eq. 27, gravity ramped as the fluid feels it).
 
@@ -30,6 +30,8 @@ def density_kernel(terms: Terms) -> wp.Kernel:
     (Poly6 density with a spiky pressure gradient is not, and blew a tank at rest apart within 0.2 s.)
     ``continuity``: ρ_i ← ρ_i + Δt [Σ_j m (v_i − v_j)·∇W_ij + Σ_b Ψ_b (v_i − v_b)·∇W_ib] (Monaghan
     1992, eq. 2.15), Δt = clock[1] being the step that just moved the particles with these velocities.
+    ``half`` (pairs listed once, threads run in order): ``pressure`` starts zeroed and collects the
+    pair shares of earlier rows (each share is the same from both sides) until the row's own p.
     """
     tait, clamp, boundary, summation = terms.tait, terms.clamp_negative_pressure, terms.boundary, terms.summation
     periodic = terms.periodic
@@ -55,21 +57,27 @@ def density_kernel(terms: Terms) -> wp.Kernel:
         rho = float(0.0)
         if wp.static(summation):
             rho = params.mass * spiky(0.0, h)
+        if wp.static(half):
+            rho += pressure[i]
         for s in range(fluid_count(nbrs, i)):
             j = fluid_neighbor(nbrs, i, s)
             d = xi - x[j]
             if wp.static(periodic):
-                d = minimum_image(d, nbrs.period)
+                d = minimum_image(d, nbrs.period, nbrs.inv_period)
+            share = float(0.0)
             if wp.static(summation):
-                rho += params.mass * spiky(wp.length(d), h)
+                share = params.mass * spiky(wp.length(d), h)
             else:
-                rho += params.mass * wp.dot(vi - v[j], params.gradient_scale * spiky_gradient(d, wp.length(d), h))
+                share = params.mass * wp.dot(vi - v[j], params.gradient_scale * spiky_gradient(d, wp.length(d), h))
+            rho += share
+            if wp.static(half):
+                wp.atomic_add(pressure, j, share)
         if wp.static(boundary):
             for s in range(wall_count(nbrs, i)):
                 b = wall_neighbor(nbrs, i, s)
                 d = xi - wall_x[b]
                 if wp.static(periodic):
-                    d = minimum_image(d, nbrs.period)
+                    d = minimum_image(d, nbrs.period, nbrs.inv_period)
                 if wp.static(summation):
                     rho += wall_psi[b] * spiky(wp.length(d), h)
                 else:
@@ -91,7 +99,7 @@ def density_kernel(terms: Terms) -> wp.Kernel:
                 b = wall_neighbor(nbrs, i, s)
                 d = xi - wall_x[b]
                 if wp.static(periodic):
-                    d = minimum_image(d, nbrs.period)
+                    d = minimum_image(d, nbrs.period, nbrs.inv_period)
                 if wp.dot(d, d) < h * h:
                     wp.atomic_add(wall_sums, b, wall_pressure_term(-d, h, p, rho, g))
 
@@ -103,17 +111,22 @@ class WCSPH:
 
     name = "wcsph"
 
-    def __init__(self, terms: Terms):
-        self.terms = terms
-        self._density = density_kernel(terms)
-        self._normals = normals_kernel(terms.periodic) if terms.surface_tension else None
-        self._accelerations = acceleration_kernel(terms, with_pressure=True)
+    def __init__(self, terms: Terms, half: bool):
+        self.terms, self.half = terms, half
+        self._density = density_kernel(terms, half)
+        self._normals = normals_kernel(terms.periodic, half) if terms.surface_tension else None
+        self._accelerations = acceleration_kernel(terms, with_pressure=True, half=half)
 
     def accelerations(self, sim) -> None:
         """Fill ``sim.state.accel`` for the particles' current positions (no host synchronisation)."""
         st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.state.count
         if sim.walls is not None:
             sim.walls.sums.zero_()
+        if self.half:  # the arrays that collect the shares of earlier rows
+            st.pressure.zero_()
+            st.accel.zero_()
+            if st.normal is not None:
+                st.normal.zero_()
         wp.launch(
             self._density,
             n,
