@@ -178,8 +178,9 @@ def fill_lists(
     stale: wp.array(dtype=int),
 ):
     """Row k's fluid neighbours (itself excluded; with ``half``, only those of a later row) and wall
-    particles within the list radius (m), in sorted-row indices, in one hash-grid query each. totals = (most fluid neighbours of a row, most
-    wall neighbours) of this build, then an overflow flag and the same maxima since the driver
+    particles within the list radius (m), in sorted-row indices, in one hash-grid query each.
+    totals = (most fluid neighbours of a row, most wall neighbours) of this build, then an overflow
+    flag and the same maxima since the driver
     cleared them: a row with more neighbours than slots keeps the first ones, and the driver redoes
     the chunk with more slots. Resets the distance travelled since the build."""
     k = wp.tid()
