@@ -11,7 +11,7 @@ import functools
 
 import warp as wp
 
-from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor, minimum_image, wall_count, wall_neighbor
+from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor, separation, wall_count, wall_neighbor
 from warpsph.core.terms import SphParams, Terms, ramped_gravity, record_max
 from warpsph.forces.artificial_viscosity_monaghan1992 import artificial_viscosity_acceleration
 from warpsph.forces.pressure import pressure_acceleration
@@ -22,7 +22,7 @@ from warpsph.timestep import MAX_ACCEL2
 
 
 @functools.cache
-def normals_kernel(periodic: bool, half: bool) -> wp.Kernel:
+def normals_kernel(half: bool) -> wp.Kernel:
     """Akinci 2013 eq. 3: n_i = h Σ_j m_j/ρ_j ∇W_ij (points into the fluid, |n| ~ 1 at the surface).
 
     ``half`` (pairs listed once, threads run in order): ``normal`` starts zeroed and collects the
@@ -44,9 +44,7 @@ def normals_kernel(periodic: bool, half: bool) -> wp.Kernel:
             n = normal[i]
         for s in range(fluid_count(nbrs, i)):
             j = fluid_neighbor(nbrs, i, s)
-            d = xi - x[j]
-            if wp.static(periodic):
-                d = minimum_image(d, nbrs.period, nbrs.inv_period)
+            d = separation(nbrs, xi, x[j])
             r2 = wp.dot(d, d)
             if r2 < h * h:
                 n += surface_normal_term(d, r2, h, params.mass, density[j])
@@ -73,7 +71,7 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
         terms.surface_tension,
         terms.surface_only,
     )
-    boundary, friction, periodic = terms.boundary, terms.wall_friction, terms.periodic
+    boundary, friction = terms.boundary, terms.wall_friction
 
     @wp.kernel(enable_backward=False, module="unique")
     def accelerations(
@@ -111,9 +109,7 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
                 surface_i = wp.length(n_i) > params.surface_threshold
         for s in range(fluid_count(nbrs, i)):
             j = fluid_neighbor(nbrs, i, s)
-            d = xi - x[j]
-            if wp.static(periodic):
-                d = minimum_image(d, nbrs.period, nbrs.inv_period)
+            d = separation(nbrs, xi, x[j])
             r2 = wp.dot(d, d)
             if r2 < h * h:
                 r = wp.sqrt(r2)
@@ -147,9 +143,7 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
         if wp.static(boundary):
             for s in range(wall_count(nbrs, i)):
                 b = wall_neighbor(nbrs, i, s)
-                d = xi - wall_x[b]
-                if wp.static(periodic):
-                    d = minimum_image(d, nbrs.period, nbrs.inv_period)
+                d = separation(nbrs, xi, wall_x[b])
                 r2 = wp.dot(d, d)
                 if r2 < h * h:
                     grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)

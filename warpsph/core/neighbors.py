@@ -135,6 +135,12 @@ class Neighbors:
 
 
 @wp.func
+def separation(nbrs: Neighbors, xi: wp.vec3, xj: wp.vec3):
+    """x_i − x_j (m), its minimum image across periodic axes."""
+    return minimum_image(xi - xj, nbrs.period, nbrs.inv_period)
+
+
+@wp.func
 def fluid_count(nbrs: Neighbors, i: int):
     """Row i's listed fluid neighbours (an overflowing build is redone by the driver, but must not
     read out of bounds meanwhile)."""

@@ -13,7 +13,7 @@ import functools
 import warp as wp
 
 from warpsph.core.accelerations import acceleration_kernel, normals_kernel
-from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor, minimum_image, wall_count, wall_neighbor
+from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor, separation, wall_count, wall_neighbor
 from warpsph.core.terms import SphParams, Terms, ramped_gravity
 from warpsph.forces.boundary_adami2012 import wall_pressure_term
 from warpsph.forces.pressure import linear_pressure, tait_pressure
@@ -34,7 +34,6 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
     pair shares of earlier rows (each share is the same from both sides) until the row's own p.
     """
     tait, clamp, boundary, summation = terms.tait, terms.clamp_negative_pressure, terms.boundary, terms.summation
-    periodic = terms.periodic
 
     @wp.kernel(enable_backward=False, module="unique")
     def density_and_pressure(
@@ -61,9 +60,7 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
             rho += pressure[i]
         for s in range(fluid_count(nbrs, i)):
             j = fluid_neighbor(nbrs, i, s)
-            d = xi - x[j]
-            if wp.static(periodic):
-                d = minimum_image(d, nbrs.period, nbrs.inv_period)
+            d = separation(nbrs, xi, x[j])
             share = float(0.0)
             if wp.static(summation):
                 share = params.mass * spiky(wp.length(d), h)
@@ -75,9 +72,7 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
         if wp.static(boundary):
             for s in range(wall_count(nbrs, i)):
                 b = wall_neighbor(nbrs, i, s)
-                d = xi - wall_x[b]
-                if wp.static(periodic):
-                    d = minimum_image(d, nbrs.period, nbrs.inv_period)
+                d = separation(nbrs, xi, wall_x[b])
                 if wp.static(summation):
                     rho += wall_psi[b] * spiky(wp.length(d), h)
                 else:
@@ -97,9 +92,7 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
             g = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
             for s in range(wall_count(nbrs, i)):
                 b = wall_neighbor(nbrs, i, s)
-                d = xi - wall_x[b]
-                if wp.static(periodic):
-                    d = minimum_image(d, nbrs.period, nbrs.inv_period)
+                d = separation(nbrs, xi, wall_x[b])
                 if wp.dot(d, d) < h * h:
                     wp.atomic_add(wall_sums, b, wall_pressure_term(-d, h, p, rho, g))
 
@@ -114,7 +107,7 @@ class WCSPH:
     def __init__(self, terms: Terms, half: bool):
         self.terms, self.half = terms, half
         self._density = density_kernel(terms, half)
-        self._normals = normals_kernel(terms.periodic, half) if terms.surface_tension else None
+        self._normals = normals_kernel(half) if terms.surface_tension else None
         self._accelerations = acceleration_kernel(terms, with_pressure=True, half=half)
 
     def accelerations(self, sim) -> None:
