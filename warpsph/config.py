@@ -407,7 +407,7 @@ class Scene(_Model):
             cells = c.scale * (c.max[k] - c.min[k]) / dx
             if abs(cells - round(cells)) > 1e-6 * cells:
                 raise ValueError(
-                    f"periodic: the container is {cells:.4g} particle spacings long along {axis}; make "
+                    f"periodic: the container is {cells:.8g} particle spacings long along {axis}; make "
                     f"container.max[{k}] − container.min[{k}] a whole multiple of particles.spacing"
                 )
 
