@@ -13,5 +13,8 @@ for device in ("cuda:0",):
         x = s.field("position")
         print(device, extra, f"steps {s.steps} wall {el:.2f} s front {x[:, 0].max():.5f} ymean {x[:, 1].mean():.6f} "
               f"substeps per list build {s.cadence}", flush=True)
+s = build_solver(load_scene("configs/candy_ocean.yaml", ["output.render=null", "time.end_time=0.6"]), "cuda:0")
+t0 = time.perf_counter(); s.advance_to(0.6); el = time.perf_counter() - t0
+print("cuda:0 candy ocean (emitter)", f"{s.count} particles, steps {s.steps} wall {el:.2f} s", flush=True)
 PY
 python pipelines/bench_wcsph.py --device cuda:0 --sizes "$@" --substeps 128 --out "${OUT:-outputs}/bench"

@@ -102,6 +102,7 @@ class Simulation:
         self.graphs = self.device.is_cuda  # run chunks as captured CUDA graphs
         self.cadence, self._clean_chunks = 1, 0  # substeps per list build in a graph
         self.exact_rebuilds = not self.device.is_cuda  # without graphs: rebuild when the device flag says
+        self._last_count = -1  # active particles of the last chunk
         self._graphs: dict[int, wp.Graph] = {}
         self._graph_key: tuple | None = None
         self._sized = False  # whether the lists' slots were fitted to a first build
@@ -199,9 +200,13 @@ class Simulation:
         self.clock.assign(np.array([t, dt, frame_end]))
 
     def _run(self, substeps: int) -> None:
-        """``substeps`` substeps toward clock[2]: as captured graphs on a GPU, else one by one."""
+        """``substeps`` substeps toward clock[2]: as captured graphs on a GPU, else one by one. A
+        graph is captured for a given active count, so while an emitter keeps adding particles
+        (the count changed since the last chunk) a chunk is launched directly, not re-captured."""
+        steady = self.state.count == self._last_count
+        self._last_count = self.state.count
         with wp.ScopedDevice(self.device):
-            if not self.graphs:
+            if not (self.graphs and steady):
                 for k in range(substeps):
                     self._substep(None if self.exact_rebuilds else k % self.cadence == 0)
             else:
