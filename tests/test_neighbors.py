@@ -65,7 +65,7 @@ def assert_lists_match_brute_force(sim: Simulation):
     """Every pair within the list radius is listed, once, and none beyond it."""
     sim.neighbors.clear_overflow()
     sim._rebuild()  # a fresh build for the positions now (the state is gathered in its order)
-    if sim.neighbors.overflowed():  # fuller rows than when the lists were sized (a chunk would redo)
+    if sim.neighbors.flags()[0]:  # fuller rows than when the lists were sized (a chunk would redo)
         sim.neighbors.grow_to_fit()
         sim._rebuild()
     x = sim.field("position").astype(np.float64)

@@ -100,7 +100,7 @@ def cohesion_volume_integral() -> float:
     return float(np.trapezoid(128.0 * np.abs(c) * u**2, u))
 
 
-def _lattice(spacing: float, support_radius: float) -> tuple[np.ndarray, np.ndarray]:
+def lattice_offsets(spacing: float, support_radius: float) -> tuple[np.ndarray, np.ndarray]:
     """Offsets (n, 3) and distances of a cubic lattice's points within the support, centre included."""
     n = math.ceil(support_radius / spacing)
     g = np.arange(-n, n + 1) * spacing
@@ -115,7 +115,7 @@ def lattice_spiky_sum(spacing: float, support_radius: float) -> float:
     A particle of mass ρ0 / this sum has exactly the rest density on the lattice, so the initial
     state is at rest rather than a few per cent off (the sum is not 1/Δx³ for h = 2Δx).
     """
-    _, r = _lattice(spacing, support_radius)
+    _, r = lattice_offsets(spacing, support_radius)
     return float((15.0 / (math.pi * support_radius**6) * (support_radius - r) ** 3).sum())
 
 
@@ -128,7 +128,7 @@ def lattice_gradient_moment(spacing: float, support_radius: float) -> float:
     rest. Dividing the spiky gradient by it is Bonet & Lok's correction evaluated once, for the
     lattice the particles start on.
     """
-    offsets, r = _lattice(spacing, support_radius)
+    offsets, r = lattice_offsets(spacing, support_radius)
     near = r > 0
     y, r = offsets[near, 1], r[near]
     # ∂_y W(x_i − x_j) with x_i = 0, x_j = offset: −45/(π h⁶)(h − r)² (−y_j)/r

@@ -59,7 +59,6 @@ class Simulation:
         self.device = wp.get_device(resolve_device(device or scene.device))
         self.terms = Terms.from_scene(scene)
         self.params = make_params(scene)
-        self.scheme = WCSPH(self.terms, half=not self.device.is_cuda)
         spacing, h = scene.particles.spacing, scene.particles.support_radius
         self.emitters = [EmitterSchedule.from_emitter(e, spacing) for e in scene.emitters]
         capacity = len(positions) + sum(e.reserve for e in self.emitters)
@@ -91,6 +90,10 @@ class Simulation:
                 self.walls_view = WallArrays(*one, wp.zeros(1, dtype=wp.vec2))
             gate_speed = max((float(np.linalg.norm(g.velocity)) for g in scene.gates), default=0.0)
             self.neighbors = NeighborSearch(layout, h, capacity, self.device, gate_speed, spacing=spacing)
+            self.scheme = WCSPH(self.terms, half=self.neighbors.half)
+            # the small device arrays a redone chunk restores, and their copies at its start
+            self._chunk_start = (self.clock, self.stats, self.neighbors.motion, self.neighbors.stale)
+            self._chunk_saved = tuple(wp.empty_like(a) for a in self._chunk_start)
         self.domain, self.domain_box = make_domain(scene, container)
         self.origin = np.zeros(3) if container is None else np.asarray(container.bounds()[0])
         self.limits = TimeStepLimits.from_scene(scene, sound_speed(scene))
@@ -103,7 +106,7 @@ class Simulation:
         self.cadence, self._clean_chunks = 1, 0  # substeps per list build in a graph
         self.exact_rebuilds = not self.device.is_cuda  # without graphs: rebuild when the device flag says
         self._last_count = -1  # active particles of the last chunk
-        self._graphs: dict[int, wp.Graph] = {}
+        self._graphs: dict[tuple[int, int], wp.Graph] = {}  # (substeps, cadence) → graph
         self._graph_key: tuple | None = None
         self._sized = False  # whether the lists' slots were fitted to a first build
         self._size_lists()
@@ -141,8 +144,8 @@ class Simulation:
         if self.state.count == 0:
             return
         self._size_lists()
-        small = (self.clock, self.stats, self.neighbors.motion, self.neighbors.stale)
-        saved = [wp.clone(a) for a in small]
+        for copy, array in zip(self._chunk_saved, self._chunk_start):
+            wp.copy(copy, array)
         self.state.save()
         self.neighbors.clear_overflow()
         while True:
@@ -155,8 +158,9 @@ class Simulation:
                 return
             self.steps -= substeps
             self.state.restore()
-            for array, copy in zip(small, saved):
+            for array, copy in zip(self._chunk_start, self._chunk_saved):
                 wp.copy(array, copy)
+            self.neighbors.invalidate()  # the lists may be from a later build, in another row order
             if overflowed:
                 self.neighbors.grow_to_fit()
             if stale:
@@ -196,8 +200,9 @@ class Simulation:
         self.state.reorder(self.neighbors.order)
 
     def _set_end(self, frame_end: float) -> None:
-        t, dt, _ = self.clock.numpy()
-        self.clock.assign(np.array([t, dt, frame_end]))
+        """clock[2] = frame_end (s), written alone: no read of the clock, so no synchronisation."""
+        end = wp.array([frame_end], dtype=wp.float64, device=self.device)
+        wp.copy(self.clock, end, dest_offset=2, count=1)
 
     def _run(self, substeps: int) -> None:
         """``substeps`` substeps toward clock[2]: as captured graphs on a GPU, else one by one. A

@@ -29,6 +29,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.errors import ConfigError
+from warpsph.kernels import lattice_offsets
 
 HASH_GRID_DIM = 128  # buckets along a non-periodic axis
 LIST_HEADROOM = 1.25  # list slots over the fullest row measured
@@ -54,10 +55,6 @@ class GridLayout:
     cell_width: float
     dims: tuple[int, int, int]
     period: tuple[float, float, float]
-
-    @property
-    def periodic(self) -> bool:
-        return any(p > 0.0 for p in self.period)
 
     @classmethod
     def for_scene(
@@ -186,9 +183,9 @@ def fill_lists(
     """Row k's fluid neighbours (itself excluded; with ``half``, only those of a later row) and wall
     particles within the list radius (m), in sorted-row indices, in one hash-grid query each.
     totals = (most fluid neighbours of a row, most wall neighbours) of this build, then an overflow
-    flag and the same maxima since the driver
-    cleared them: a row with more neighbours than slots keeps the first ones, and the driver redoes
-    the chunk with more slots. Resets the distance travelled since the build."""
+    flag and the same maxima since the driver cleared them: a row with more neighbours than slots
+    keeps the first ones, and the driver redoes the chunk with more slots. Resets the distance
+    travelled since the build."""
     k = wp.tid()
     i = order[k]
     xi = x[i]
@@ -255,6 +252,9 @@ class NeighborSearch:
         spacing: float | None = None,
     ):
         self.layout, self.h, self.device, self.capacity = layout, support_radius, device, capacity
+        # On the CPU, whose Warp back end runs a kernel's threads in order, each fluid pair is
+        # listed once; the schemes' kernels read this to compute a pair once (``half``).
+        self.half = not wp.get_device(device).is_cuda
         self.radius = support_radius * (1.0 + SKIN)
         lattice = lattice_neighbours(spacing or 0.5 * support_radius, self.radius)
         with wp.ScopedDevice(device):
@@ -270,7 +270,7 @@ class NeighborSearch:
             self.view.wall_count = wp.zeros(capacity, dtype=int)
             self.view.period = wp.vec3(*layout.period)
             self.view.inv_period = wp.vec3(*(1.0 / p if p > 0.0 else 0.0 for p in layout.period))
-            self.view.half = int(not wp.get_device(device).is_cuda)
+            self.view.half = int(self.half)
         self._allocate(slots_for(lattice), slots_for(lattice))
 
     def _allocate(self, slots: int, wall_slots: int) -> None:
@@ -310,10 +310,6 @@ class NeighborSearch:
         fluid, wall = (int(t) for t in self.totals.numpy()[:2])
         return fluid, wall
 
-    def overflowed(self) -> bool:
-        """Whether a build since :meth:`clear_overflow` had a row with more neighbours than slots."""
-        return bool(self.totals.numpy()[2])
-
     def flags(self) -> tuple[bool, bool]:
         """(a build overflowed, a substep used stale lists) since :meth:`clear_overflow`."""
         totals = self.totals.numpy()
@@ -328,21 +324,23 @@ class NeighborSearch:
         self.totals[2:].zero_()
 
     def fit(self, most: tuple[int, int]) -> bool:
-        """Slots for rows of ``most`` neighbours with headroom: fewer at the start (a first build
-        measured them), more after an overflow; True if the lists were reallocated (and must be
-        built again; a captured graph that refers to them is stale)."""
-        want = tuple(slots_for(m) for m in most)
-        if want == self.slots:
-            return False
-        self._allocate(*want)
-        self.invalidate()
-        return True
+        """Slots for rows of ``most`` neighbours with headroom (a first build measured them); True
+        if the lists were reallocated (and must be built again; a captured graph that refers to
+        them is stale)."""
+        return self._resize(tuple(slots_for(m) for m in most))
 
     def grow_to_fit(self) -> None:
-        """After an overflowing chunk: slots for the fullest row of any build since
-        :meth:`clear_overflow`."""
-        most = (int(t) for t in self.totals.numpy()[3:])
-        self.fit(tuple(max(m, s) for m, s in zip(most, self.slots)))
+        """After an overflowing chunk: more slots for the list (fluid or wall) whose fullest row of
+        any build since :meth:`clear_overflow` did not fit; the other keeps its slots."""
+        most = (int(t) for t in self.totals.numpy()[3:5])
+        self._resize(tuple(slots_for(m) if m > s else s for m, s in zip(most, self.slots)))
+
+    def _resize(self, slots: tuple[int, int]) -> bool:
+        if slots == self.slots:
+            return False
+        self._allocate(*slots)
+        self.invalidate()
+        return True
 
     def nbytes_per_particle(self) -> float:
         """Device bytes per particle: the lists' slots and four int32 rows."""
@@ -356,7 +354,4 @@ def slots_for(neighbours: int) -> int:
 
 def lattice_neighbours(spacing: float, radius: float) -> int:
     """Points of a cubic lattice within ``radius`` of one of them (itself excluded)."""
-    k = math.ceil(radius / spacing)
-    g = np.arange(-k, k + 1) * spacing
-    r2 = (g[:, None, None] ** 2 + g[None, :, None] ** 2 + g[None, None, :] ** 2).ravel()
-    return int((r2 < radius * radius).sum()) - 1
+    return len(lattice_offsets(spacing, radius)[1]) - 1

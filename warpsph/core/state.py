@@ -7,6 +7,8 @@ is not a particle: ``ids`` says which particle each row holds.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import warp as wp
 
@@ -15,20 +17,8 @@ FIELDS = {"position": "x", "velocity": "v", "density": "density", "pressure": "p
 
 
 @wp.kernel(enable_backward=False)
-def gather_vec3(order: wp.array(dtype=int), source: wp.array(dtype=wp.vec3), out: wp.array(dtype=wp.vec3)):
-    """out[k] ← source[order[k]]."""
-    k = wp.tid()
-    out[k] = source[order[k]]
-
-
-@wp.kernel(enable_backward=False)
-def gather_float(order: wp.array(dtype=int), source: wp.array(dtype=float), out: wp.array(dtype=float)):
-    k = wp.tid()
-    out[k] = source[order[k]]
-
-
-@wp.kernel(enable_backward=False)
-def gather_int(order: wp.array(dtype=int), source: wp.array(dtype=wp.int32), out: wp.array(dtype=wp.int32)):
+def gather(order: wp.array(dtype=int), source: wp.array(dtype=Any), out: wp.array(dtype=Any)):
+    """out[k] ← source[order[k]], for any element type."""
     k = wp.tid()
     out[k] = source[order[k]]
 
@@ -66,11 +56,11 @@ class ParticleState:
         as the gather's scratch (then zeroed), so the state needs no second copy of itself; its
         arrays stay the same, and captured graphs that refer to them stay valid."""
         n = self.count
-        for source, scratch, gather in (
-            (self.x, self.accel, gather_vec3),
-            (self.v, self.accel, gather_vec3),
-            (self.density, self.pressure, gather_float),
-            (self.ids, self._id_scratch, gather_int),
+        for source, scratch in (
+            (self.x, self.accel),
+            (self.v, self.accel),
+            (self.density, self.pressure),
+            (self.ids, self._id_scratch),
         ):
             wp.launch(gather, n, inputs=(order, source), outputs=(scratch,), device=self.device)
             wp.copy(source, scratch, count=n)
