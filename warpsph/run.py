@@ -17,6 +17,7 @@ import warpsph
 from warpsph.atomic import atomic_write_bytes, atomic_write_json
 from warpsph.color import color_centre, position_color_kernel, velocity_color_kernel
 from warpsph.config import Scene, frame_count
+from warpsph.core.boundaries import periods
 from warpsph.core.driver import Simulation
 from warpsph.device import resolve_device
 from warpsph.errors import ConfigError, OutputError, SimulationDiverged
@@ -60,7 +61,7 @@ def build_solver(scene: Scene, device: str | None = None) -> Simulation:
         raise ConfigError("fluid_blocks: no block holds a particle at this spacing; enlarge a block or add an emitter")
     container = None
     if scene.container is not None:
-        container = ContainerGeometry(scene.container, tuple("xyz".index(a) for a in scene.periodic))
+        container = ContainerGeometry(scene.container, tuple(periods(scene)))
         phi = container.distance(positions) if len(positions) else np.zeros(0)
         outside = np.flatnonzero(phi > 0.0)
         if len(outside):

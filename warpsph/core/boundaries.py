@@ -68,7 +68,8 @@ def keep_inside(shape: Shape, x: wp.vec3, v: wp.vec3, thickness: float):
 def periods(scene: Scene) -> dict[int, float]:
     """Periodic axis → period (m): the box container's extent along it."""
     c = scene.container
-    return {"xyz".index(a): c.scale * (c.max["xyz".index(a)] - c.min["xyz".index(a)]) for a in scene.periodic}
+    axes = ("xyz".index(a) for a in scene.periodic)
+    return {k: c.scale * (c.max[k] - c.min[k]) for k in axes}
 
 
 def make_domain(scene: Scene, container: ContainerGeometry | None) -> tuple[Domain, tuple[np.ndarray, np.ndarray]]:
