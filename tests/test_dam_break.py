@@ -49,6 +49,8 @@ def test_mass_is_conserved_and_the_column_collapses(run):
     column = np.prod(np.subtract(block.max, block.min))
     mass = scene.physics.rest_density * column / n
     assert all(abs((mass / f["density"]).sum() / column - 1) < 0.03 for f in frames)
+    # density stays near ρ0: no particle lost to compression or gaps
+    assert all(abs(f["density"].mean() / scene.physics.rest_density - 1) < 0.02 for f in frames)
     front = [f["position"][:, 0].max() / A for f in frames]
     assert front[0] < 1.05 and front[-1] > 2.0  # the surge front has run out along the floor
     assert frames[-1]["time"] == pytest.approx(0.12)
