@@ -209,7 +209,38 @@ class SurfaceTension(_Model):
     surface_only: bool = True
 
 
+class DFSPHSolve(_Model):
+    """When DFSPH's iterative solves stop (Bender & Koschier 2017, §4: the mean error, as a
+    fraction of ρ0; the papers' defaults)."""
+
+    density_tolerance: PositiveFloat = 1.0e-4
+    """Constant-density solve: stop when mean(max(ρ* − ρ0, 0)) ≤ this × ρ0 (0.01 %)."""
+    divergence_tolerance: PositiveFloat = 1.0e-3
+    """Divergence-free solve: stop when mean(max(Dρ/Dt, 0)) Δt ≤ this × ρ0 (0.1 % per step)."""
+    min_iterations: Annotated[int, Field(ge=1)] = 2
+    """Fewest constant-density iterations per step."""
+    max_iterations: Annotated[int, Field(ge=1)] = 100
+    """Most constant-density iterations per step; a step that needs more is counted and warned about."""
+    divergence_min_iterations: Annotated[int, Field(ge=1)] = 1
+    divergence_max_iterations: Annotated[int, Field(ge=1)] = 100
+    divergence: bool = True
+    """Run the divergence-free solve (off: the constant-density solve alone, as IISPH/PBF do)."""
+
+    @model_validator(mode="after")
+    def _ordered(self) -> DFSPHSolve:
+        if self.min_iterations > self.max_iterations:
+            raise ValueError("min_iterations must be <= max_iterations")
+        if self.divergence_min_iterations > self.divergence_max_iterations:
+            raise ValueError("divergence_min_iterations must be <= divergence_max_iterations")
+        return self
+
+
 class Physics(_Model):
+    solver: Literal["wcsph", "dfsph"] = "wcsph"
+    """Pressure scheme: weakly compressible SPH (an equation of state; the step bound by the sound
+    speed) or divergence-free SPH (Bender & Koschier 2015, 2017: pressure solved for a constant
+    density and a divergence-free velocity; the step bound by the flow speed)."""
+    dfsph: DFSPHSolve = DFSPHSolve()
     rest_density: PositiveFloat = 1000.0
     """ρ0 (kg/m³)."""
     eos: Annotated[TaitEOS | LinearEOS, Field(discriminator="type")] = TaitEOS()
@@ -368,6 +399,11 @@ class Scene(_Model):
         if self.time.cfl >= self.monitor.max_courant:
             raise ValueError(
                 f"time.cfl {self.time.cfl:g} must be below monitor.max_courant {self.monitor.max_courant:g}"
+            )
+        if self.physics.solver == "dfsph" and self.physics.density != "summation":
+            raise ValueError(
+                "physics.density: dfsph computes the density by summation each step; remove physics.density "
+                "or set it to summation"
             )
         if self.physics.density == "summation" and any(b.hydrostatic for b in self.fluid_blocks):
             raise ValueError(

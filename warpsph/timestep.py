@@ -1,6 +1,7 @@
-"""Adaptive time step of explicit WCSPH, chosen on the device each substep.
+"""Adaptive time step, chosen on the device each substep.
 
-Δt = min(λ Δx/(c + |v|max)  (CFL, Monaghan 1992 §10 with the particle spacing as length),
+Δt = min(λ Δx/(c + |v|max)  (CFL, Monaghan 1992 §10 with the particle spacing as length; c = 0
+                             for DFSPH, whose pressure is solved: Bender & Koschier 2017 §5),
          0.25 √(h_s/|a|max)  (force limit, Monaghan 1992),
          0.125 ρ0 h_s²/μ     (viscous diffusion limit, Morris et al. 1997 eq. 14 with ν = μ/ρ0),
          0.25 √(h_s/a_γ)     (surface-tension limit: Monaghan's force limit for the largest
@@ -17,7 +18,6 @@ import numpy as np
 import warp as wp
 
 from warpsph.config import Scene
-from warpsph.core.neighbors import record_travel
 from warpsph.kernels import cohesion_volume_integral
 
 MAX_SPEED2 = wp.constant(0)  # stats[0]: max |v|² (m²/s²) written by the integrator
@@ -55,7 +55,9 @@ class TimeStepLimits:
 @wp.func
 def stable_time_step(max_speed: float, max_accel: float, limits: TimeStepLimits):
     """The smallest of the CFL, force, viscous and surface-tension limits and max_dt (s)."""
-    dt = limits.cfl * limits.spacing / (limits.sound_speed + max_speed)
+    dt = limits.max_dt
+    if limits.sound_speed + max_speed > 0.0:
+        dt = limits.cfl * limits.spacing / (limits.sound_speed + max_speed)
     if max_accel > 0.0:
         dt = wp.min(dt, 0.25 * wp.sqrt(limits.smoothing_length / max_accel))
     if limits.kinematic_viscosity > 0.0:
@@ -70,26 +72,28 @@ def choose_time_step(
     stats: wp.array(dtype=float),
     clock: wp.array(dtype=wp.float64),
     limits: TimeStepLimits,
-    motion: wp.array(dtype=float),
-    stale: wp.array(dtype=int),
 ):
-    """clock = (t, Δt, t_end): sets Δt for this substep so that t does not pass t_end (read from the
-    device, so a captured chunk of substeps serves every frame), advances t, adds the step's
-    farthest move to the neighbour lists' travel, and clears the max reductions."""
+    """clock = (t, Δt, t_end, stable Δt): sets Δt for this substep so that t does not pass t_end (read from the
+    device, so a captured chunk of substeps serves every frame; the last two substeps of a frame
+    share what is left rather than leave a sliver, which DFSPH's solve would meet with a pressure
+    ∝ 1/Δt), advances t, and clears the max reductions."""
     frame_end = clock[2]
     dt = limits.fixed_dt
     if dt <= 0.0:
         dt = stable_time_step(wp.sqrt(stats[MAX_SPEED2]), wp.sqrt(stats[MAX_ACCEL2]), limits)
+    clock[3] = wp.float64(dt)
     t = clock[0]
-    if wp.float64(dt) >= frame_end - t:
+    left = float(frame_end - t)
+    if dt >= left:
         # the last substep of the frame lands exactly on the frame time
-        dt = wp.max(float(frame_end - t), 0.0)
+        dt = wp.max(left, 0.0)
         t = wp.max(frame_end, t)
     else:
+        if dt < left and left < 2.0 * dt:
+            dt = 0.5 * left  # two half steps rather than a full one and a sliver
         t = t + wp.float64(dt)
     clock[0] = t
     clock[1] = wp.float64(dt)
-    record_travel(motion, stale, wp.sqrt(stats[MAX_SPEED2]), wp.sqrt(stats[MAX_ACCEL2]), dt)
     stats[MAX_SPEED2] = 0.0
     stats[MAX_ACCEL2] = 0.0
 

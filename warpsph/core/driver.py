@@ -1,8 +1,9 @@
 """The driver: one simulation on one Warp device, run in chunks of substeps.
 
 A substep is the same for every scheme: place the gates → build the neighbour lists and gather
-the state in cell order → the scheme's accelerations → time step (on the device) → integrate.
-The simulated clock (t, Δt, t_end) stays on the device; the host reads it once per chunk of at
+the state in cell order → the scheme's accelerations → time step (on the device) → the scheme's
+correction for that step (DFSPH's constant-density solve; nothing for WCSPH) → integrate.
+The simulated clock (t, Δt, t_end, the stable Δt) stays on the device; the host reads it once per chunk of at
 most ``MAX_CHUNK`` substeps, when emitters release their layers and the monitor runs. On a GPU
 a chunk is a captured CUDA graph (one launch for up to 64 substeps; the frame's end is read from
 device memory, so the same graph serves every frame).
@@ -24,6 +25,7 @@ from warpsph.core.neighbors import GridLayout, NeighborSearch
 from warpsph.core.state import ParticleState
 from warpsph.core.terms import Terms, make_params, sound_speed
 from warpsph.device import resolve_device
+from warpsph.schemes.dfsph import DFSPH
 from warpsph.schemes.wcsph import WCSPH
 from warpsph.shapes import ContainerGeometry, Shape
 from warpsph.timestep import TimeStepLimits, choose_time_step
@@ -72,13 +74,15 @@ class Simulation:
         with wp.ScopedDevice(self.device):
             # Start at rest density (or the blocks' hydrostatic density): the continuity equation then
             # keeps free-surface particles from being under-dense (a summation density would make them so).
+            scheme_class = DFSPH if scene.physics.solver == "dfsph" else WCSPH
             self.state = ParticleState(
-                positions, velocities, densities, capacity, self.device, normals=self.terms.surface_tension
-            )
+                positions, velocities, densities, capacity, self.device, normals=self.terms.surface_tension,
+                scalars=scheme_class.SCALARS,
+            )  # fmt: skip
             speed2 = float((velocities**2).sum(axis=1).max()) if len(positions) else 0.0
             speed2 = max([speed2] + [float(e.velocity @ e.velocity) for e in self.emitters])
             self.stats = wp.array([speed2, 0.0], dtype=float)
-            self.clock = wp.zeros(3, dtype=wp.float64)  # t, Δt, t_end (s)
+            self.clock = wp.zeros(4, dtype=wp.float64)  # t, Δt, t_end, Δt before the frame's end cut it (s)
             self.walls = None
             self.shape, self.wall_thickness = Shape(), 0.0
             if container is not None:
@@ -90,13 +94,22 @@ class Simulation:
                 self.walls_view = WallArrays(*one, wp.zeros(1, dtype=wp.vec2))
             gate_speed = max((float(np.linalg.norm(g.velocity)) for g in scene.gates), default=0.0)
             self.neighbors = NeighborSearch(layout, h, capacity, self.device, gate_speed, spacing=spacing)
-            self.scheme = WCSPH(self.terms, half=self.neighbors.half)
+            if scheme_class is DFSPH:
+                self.scheme = DFSPH(
+                    self.terms, self.neighbors.half, scene.physics.dfsph, self.params.rest_density, self.state,
+                    self.device,
+                )  # fmt: skip
+            else:
+                self.scheme = WCSPH(self.terms, half=self.neighbors.half)
             # the small device arrays a redone chunk restores, and their copies at its start
-            self._chunk_start = (self.clock, self.stats, self.neighbors.motion, self.neighbors.stale)
+            self._chunk_start = (
+                self.clock, self.stats, self.neighbors.motion, self.neighbors.stale, *self.scheme.device_arrays,
+            )  # fmt: skip
             self._chunk_saved = tuple(wp.empty_like(a) for a in self._chunk_start)
         self.domain, self.domain_box = make_domain(scene, container)
         self.origin = np.zeros(3) if container is None else np.asarray(container.bounds()[0])
-        self.limits = TimeStepLimits.from_scene(scene, sound_speed(scene))
+        # DFSPH's step is bound by the flow speed alone (its pressure is solved, not propagated)
+        self.limits = TimeStepLimits.from_scene(scene, 0.0 if scheme_class is DFSPH else sound_speed(scene))
         self._integrate = integrate_kernel(container is not None, self.terms.periodic)
         self.steps = 0
         self.emitted = 0
@@ -174,14 +187,15 @@ class Simulation:
         if self.walls is not None:
             self.walls.move_gates(self.clock)
         if rebuild is None:
+            self.neighbors.account(self.stats, self.clock, check=False)
             wp.capture_if(self.neighbors.stale, on_true=self._rebuild)
         elif rebuild:
             self._rebuild()
         else:
-            self.neighbors.check_fresh()
+            self.neighbors.account(self.stats, self.clock, check=True)
         self.scheme.accelerations(self)
-        nbrs = self.neighbors
-        wp.launch(choose_time_step, 1, inputs=(self.stats, self.clock, self.limits, nbrs.motion, nbrs.stale))
+        wp.launch(choose_time_step, 1, inputs=(self.stats, self.clock, self.limits))
+        self.scheme.correct(self)
         wp.launch(
             self._integrate,
             self.state.count,
@@ -213,6 +227,9 @@ class Simulation:
         with wp.ScopedDevice(self.device):
             if not (self.graphs and steady):
                 for k in range(substeps):
+                    if self.exact_rebuilds and self._frame_reached():  # on the CPU: no substeps of no time
+                        substeps = k
+                        break
                     self._substep(None if self.exact_rebuilds else k % self.cadence == 0)
             else:
                 left = substeps
@@ -229,6 +246,11 @@ class Simulation:
                         wp.capture_launch(graph)
                         left -= size
         self.steps += substeps
+
+    def _frame_reached(self) -> bool:
+        """Whether t has reached t_end (a host read: free on the CPU, a synchronisation on a GPU)."""
+        t, _, end, _ = self.clock.numpy()
+        return t >= end
 
     def _graph(self, size: int) -> wp.Graph:
         """The captured graph of ``size`` substeps, rebuilding the lists every ``cadence`` of them
@@ -277,7 +299,7 @@ class Simulation:
         most 64 substeps, when ``check()`` (the run's monitor) runs too; emitters release their
         layers at their exact times on the way."""
         while True:
-            t, dt, _ = self.clock.numpy()
+            t, _, _, dt = self.clock.numpy()
             if dt > 0.0:
                 self._last_dt = float(dt)
             self._emit(t)
@@ -285,10 +307,10 @@ class Simulation:
             if frame_end - t <= 1e-12 * max(1.0, frame_end):
                 return
             if self.state.count == 0:  # nothing to simulate until the first layer appears
-                self.clock.assign(np.array([target, 0.0, target]))
+                self.clock.assign(np.array([target, 0.0, target, 0.0]))
                 continue
             self._set_end(target)
-            self.run_chunk(min(MAX_CHUNK, max(1, math.floor((target - t) / self._last_dt))))
+            self.run_chunk(min(MAX_CHUNK, max(1, math.ceil((target - t) / self._last_dt * (1.0 - 1e-9)))))
             if check is not None:
                 check()
 

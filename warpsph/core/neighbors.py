@@ -9,10 +9,10 @@ whose candidates are mostly beyond h.
 
 The lists hold the pairs within h + s, s = ``SKIN`` h (Verlet lists; Verlet 1967): while no particle
 has moved more than s/2 since the build, every pair within h is in them, so they are rebuilt
-only when the distance the fastest particle (plus the fastest gate) can have travelled passes
-s/2 — tracked on the device from the time step's speed and acceleration bounds — and a substep
-reads a device flag to decide. In WCSPH, whose step is bound by the sound speed, a build then
-serves about ten substeps. Passes test r < h themselves.
+only when the distance the fastest particle (plus the fastest gate) has travelled passes s/2 —
+summed on the device from each substep's largest |v| Δt, after the move, so a pressure that a
+scheme solved for is in it — and a substep reads a device flag to decide. In WCSPH, whose step
+is bound by the sound speed, a build then serves about ten substeps. Passes test r < h themselves.
 
 Periodic axes: the grid's cell width w is chosen so that the period L of each periodic axis is a
 whole number of cells and the grid has exactly that many cells along it; ``wp.HashGrid`` wraps
@@ -30,6 +30,7 @@ import warp as wp
 
 from warpsph.errors import ConfigError
 from warpsph.kernels import lattice_offsets
+from warpsph.timestep import MAX_SPEED2
 
 HASH_GRID_DIM = 128  # buckets along a non-periodic axis
 LIST_HEADROOM = 1.25  # list slots over the fullest row measured
@@ -220,20 +221,25 @@ def fill_lists(
         stale[0] = 0
 
 
-@wp.func
-def record_travel(motion: wp.array(dtype=float), stale: wp.array(dtype=int), speed: float, accel: float, dt: float):
-    """Add the farthest two particles can close in on each other this substep, (|v|max + |a|max Δt
-    + the fastest gate's speed) Δt (m), to the distance since the build; flag the lists stale once
-    it passes s/2."""
-    travel = motion[TRAVEL] + (speed + accel * dt + motion[WALL_SPEED]) * dt
+@wp.kernel(enable_backward=False)
+def account_travel(
+    stats: wp.array(dtype=float),
+    clock: wp.array(dtype=wp.float64),
+    check: int,
+    motion: wp.array(dtype=float),
+    stale: wp.array(dtype=int),
+    totals: wp.array(dtype=int),
+):
+    """At the start of a substep that does not rebuild: add the last substep's farthest move,
+    (|v|max + the fastest gate's speed) Δt (m; |v|max of the velocities the integrator moved the
+    particles with, so a solved pressure's push is in it), to the distance since the build and flag
+    the lists stale once it passes s/2; with ``check``, record that stale lists are being used
+    (a graph's fixed cadence, which the driver then shortens)."""
+    travel = motion[TRAVEL] + (wp.sqrt(stats[MAX_SPEED2]) + motion[WALL_SPEED]) * float(clock[1])
     motion[TRAVEL] = travel
     if travel > motion[HALF_SKIN]:
         stale[0] = 1
-
-
-@wp.kernel(enable_backward=False)
-def used_stale(stale: wp.array(dtype=int), totals: wp.array(dtype=int)):
-    if stale[0] != 0:
+    if check != 0 and stale[0] != 0:
         totals[5] = 1
 
 
@@ -315,10 +321,14 @@ class NeighborSearch:
         totals = self.totals.numpy()
         return bool(totals[2]), bool(totals[5])
 
-    def check_fresh(self) -> None:
-        """Record whether the lists are used although stale (a substep that does not rebuild them
-        on a fixed cadence; the driver then redoes the chunk rebuilding more often)."""
-        wp.launch(used_stale, 1, inputs=(self.stale,), outputs=(self.totals,), device=self.device)
+    def account(self, stats: wp.array, clock: wp.array, check: bool) -> None:
+        """Add the last substep's move to the travel since the build (see :func:`account_travel`);
+        ``check``: the lists are used whether stale or not, and their use while stale is recorded
+        (the driver then redoes the chunk rebuilding more often)."""
+        wp.launch(
+            account_travel, 1, inputs=(stats, clock, int(check)), outputs=(self.motion, self.stale, self.totals),
+            device=self.device,
+        )  # fmt: skip
 
     def clear_overflow(self) -> None:
         self.totals[2:].zero_()

@@ -25,7 +25,8 @@ def gather(order: wp.array(dtype=int), source: wp.array(dtype=Any), out: wp.arra
 
 class ParticleState:
     """Positions x (m), velocities v (m/s), density ρ (kg/m³), pressure p (Pa), acceleration a
-    (m/s²) and ids of up to ``capacity`` particles; surface normals only when a scheme asks."""
+    (m/s²) and ids of up to ``capacity`` particles; surface normals only when a scheme asks, and
+    the scalar fields a scheme carries from step to step (``scalars``, e.g. DFSPH's warm starts)."""
 
     def __init__(
         self,
@@ -35,6 +36,7 @@ class ParticleState:
         capacity: int,
         device,
         normals: bool = False,
+        scalars: tuple[str, ...] = (),
     ):
         self.device, self.capacity, self.count = device, capacity, len(positions)
         pad = capacity - self.count
@@ -47,21 +49,22 @@ class ParticleState:
             self.pressure = wp.zeros(capacity, dtype=float)
             self.accel = wp.zeros(capacity, dtype=wp.vec3)
             self.normal = wp.zeros(capacity, dtype=wp.vec3) if normals else None
+            self.scalars = {name: wp.zeros(capacity, dtype=float) for name in scalars}
             self._id_scratch = wp.empty_like(self.ids)
-            self._saved = tuple(wp.empty_like(a) for a in (self.x, self.v, self.density, self.ids))
+            self._saved = tuple(wp.empty_like(a) for a in self._carried())
+
+    def _carried(self) -> tuple[wp.array, ...]:
+        return (self.x, self.v, self.density, self.ids, *self.scalars.values())
 
     def reorder(self, order: wp.array) -> None:
-        """Gather the carried state (x, v, ρ, ids) in ``order`` (no host synchronisation). The
-        acceleration and pressure arrays, which every step recomputes before it reads them, serve
-        as the gather's scratch (then zeroed), so the state needs no second copy of itself; its
-        arrays stay the same, and captured graphs that refer to them stay valid."""
+        """Gather the carried state (x, v, ρ, ids, the scheme's scalars) in ``order`` (no host
+        synchronisation). The acceleration and pressure arrays, which every step recomputes before
+        it reads them, serve as the gather's scratch (then zeroed), so the state needs no second
+        copy of itself; its arrays stay the same, and captured graphs that refer to them stay valid."""
         n = self.count
-        for source, scratch in (
-            (self.x, self.accel),
-            (self.v, self.accel),
-            (self.density, self.pressure),
-            (self.ids, self._id_scratch),
-        ):
+        scratch_of = {wp.vec3: self.accel, wp.float32: self.pressure, wp.int32: self._id_scratch}
+        for source in self._carried():
+            scratch = scratch_of[source.dtype]
             wp.launch(gather, n, inputs=(order, source), outputs=(scratch,), device=self.device)
             wp.copy(source, scratch, count=n)
         self.accel.zero_()
@@ -69,11 +72,11 @@ class ParticleState:
 
     def save(self) -> None:
         """Copy the carried state aside (the start of a chunk that may have to be redone)."""
-        for saved, array in zip(self._saved, (self.x, self.v, self.density, self.ids)):
+        for saved, array in zip(self._saved, self._carried()):
             wp.copy(saved, array, count=self.count)
 
     def restore(self) -> None:
-        for saved, array in zip(self._saved, (self.x, self.v, self.density, self.ids)):
+        for saved, array in zip(self._saved, self._carried()):
             wp.copy(array, saved, count=self.count)
 
     def append(self, positions: np.ndarray, velocity: np.ndarray, density: float, first_id: int) -> None:
@@ -85,6 +88,7 @@ class ParticleState:
                 (self.v, np.tile(velocity, (k, 1))),
                 (self.density, np.full(k, density)),
                 (self.ids, np.arange(first_id, first_id + k)),
+                *((a, np.zeros(k)) for a in self.scalars.values()),
             ):
                 wp.copy(array, wp.array(values, dtype=array.dtype), dest_offset=start, count=k)
         self.count += k
@@ -95,7 +99,7 @@ class ParticleState:
         return getattr(self, FIELDS[name])[: self.count].numpy()
 
     def nbytes_per_particle(self) -> int:
-        arrays = [self.x, self.v, self.density, self.ids, self.pressure, self.accel, self._id_scratch, *self._saved]
+        arrays = [*self._carried(), self.pressure, self.accel, self._id_scratch, *self._saved]
         if self.normal is not None:
             arrays.append(self.normal)
         return sum(a.capacity for a in arrays) // max(self.capacity, 1)

@@ -103,6 +103,8 @@ class WCSPH:
     """The WCSPH pressure: an EOS of the density, then every force in one pass."""
 
     name = "wcsph"
+    SCALARS: tuple[str, ...] = ()  # nothing carried from step to step but the state
+    device_arrays: tuple[wp.array, ...] = ()
 
     def __init__(self, terms: Terms, half: bool):
         self.terms, self.half = terms, half
@@ -135,3 +137,9 @@ class WCSPH:
                     sim.params, sim.clock),
             outputs=(st.accel, sim.stats),
         )  # fmt: skip
+
+    def correct(self, sim) -> None:
+        """Nothing: the EOS pressure was known before the time step."""
+
+    def report(self) -> dict:
+        return {}

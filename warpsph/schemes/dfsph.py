@@ -1,0 +1,426 @@
+"""Divergence-free SPH (Bender & Koschier 2015, 2017) on the shared core.
+
+One step, from the positions the neighbour lists were built for:
+
+1. summed density ρ_i and the factor α_i (2017 eq. 9, in mass units):
+   α_i = 1 / (|Σ_j m ∇W_ij + Σ_b Ψ_b ∇W_ib|² + Σ_j |m ∇W_ij|²);
+2. the divergence-free solve on the velocities of the last step (2017 Alg. 2): repeat
+   κᵛ_i = max(Dρ_i/Dt, 0) α_i, v_i −= Σ_j m (κᵛ_i + κᵛ_j) ∇W_ij + Σ_b Ψ_b κᵛ_i ∇W_ib
+   until mean(Dρ/Dt) Δt ≤ η_v ρ0 (Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + Σ_b Ψ_b (v_i − v_b)·∇W_ib);
+3. the non-pressure accelerations (:mod:`warpsph.core.accelerations`), then the time step from the
+   flow speed (CFL without a sound speed) and the force limits;
+4. the constant-density solve (2017 Alg. 3) on v* = v + Δt a: repeat
+   κ_i = max(ρ_i + Δt Dρ*_i/Dt − ρ0, 0) α_i / Δt², a_i −= Σ_j m (κ_i + κ_j) ∇W_ij + Σ_b Ψ_b κ_i ∇W_ib
+   until mean(max(ρ* − ρ0, 0)) ≤ η ρ0; the accumulated κ_i is p_i/ρ_i², so p_i = κ_i ρ_i² (Pa);
+5. the shared integrator: v ← v + Δt a, x ← x + Δt v.
+
+The walls are Akinci 2012 boundary particles (Ψ_b from the walls' own number density); a wall
+particle takes the fluid particle's own κ_i (the standard DFSPH pairing, eq. 2017 §4.4 with
+one-sided boundary terms), and gates bring their velocity v_b into Dρ/Dt. Both solves are
+Jacobi-style and warm-started with the last step's κ (the arrays travel with the particles through
+the cell sort). Their loops run on the device (``wp.capture_while``: a conditional node in a CUDA
+graph, a host loop on the CPU), so a captured chunk holds every iteration. Particles with fewer than
+``MIN_NEIGHBOURS`` neighbours within h (spray, the outer surface layer) get no divergence
+correction: their velocity divergence is that of a free surface, not an error.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import warp as wp
+
+from warpsph.config import DFSPHSolve
+from warpsph.core.accelerations import acceleration_kernel, normals_kernel
+from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor, separation, wall_count, wall_neighbor
+from warpsph.core.terms import SphParams, Terms
+from warpsph.kernels import spiky, spiky_gradient
+
+# Jacobi relaxation ω, as SPlisHSPlasH ≥ 2.12 and IISPH (Ihmsen et al. 2014); ω = 1 diverges here
+RELAXATION = wp.constant(0.5)
+MIN_NEIGHBOURS = wp.constant(20)  # 3-D; fewer within h: no divergence correction (as SPlisHSPlasH)
+FACTOR_FLOOR = wp.constant(1.0e-9)  # of (|Σ m∇W|² + Σ|m∇W|²) ρ0⁻² h² below which α_i = 0 (no neighbours)
+# per-solve totals on the device: iterations summed, most in one step, steps that hit the maximum,
+# steps solved, and the last mean error (kg/m³)
+ITERATIONS, MOST, AT_MAXIMUM, SOLVES = 0, 1, 2, 3
+
+
+@functools.cache
+def density_factor_kernel(boundary: bool, half: bool) -> wp.Kernel:
+    """ρ_i = m W(0) + Σ_j m W_ij + Σ_b Ψ_b W_ib (kg/m³, spiky, as WCSPH), the factor α_i (m⁸/kg²,
+    Bender & Koschier 2017 eq. 9 with m_j ∇W_ij in place of their volume-weighted gradient) and the
+    neighbours within h. ``half``: ``density``, ``gradient_sum`` (vec3), ``alpha`` and ``neighbours``
+    start zeroed and collect the shares of earlier rows."""
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def density_and_factor(
+        nbrs: Neighbors,
+        x: wp.array(dtype=wp.vec3),
+        wall_x: wp.array(dtype=wp.vec3),
+        wall_psi: wp.array(dtype=float),
+        params: SphParams,
+        density: wp.array(dtype=float),
+        gradient_sum: wp.array(dtype=wp.vec3),
+        alpha: wp.array(dtype=float),
+        neighbours: wp.array(dtype=int),
+    ):
+        i = wp.tid()
+        xi = x[i]
+        h, m = params.support_radius, params.mass
+        rho = m * spiky(0.0, h)
+        grad = wp.vec3(0.0)
+        squares = float(0.0)
+        count = int(0)
+        if wp.static(half):
+            rho += density[i]
+            grad = gradient_sum[i]
+            squares = alpha[i]
+            count = neighbours[i]
+        for s in range(fluid_count(nbrs, i)):
+            j = fluid_neighbor(nbrs, i, s)
+            d = separation(nbrs, xi, x[j])
+            r2 = wp.dot(d, d)
+            if r2 < h * h:
+                r = wp.sqrt(r2)
+                w = m * spiky(r, h)
+                g = m * params.gradient_scale * spiky_gradient(d, r, h)
+                rho += w
+                grad += g
+                squares += wp.dot(g, g)
+                count += 1
+                if wp.static(half):
+                    wp.atomic_add(density, j, w)
+                    wp.atomic_sub(gradient_sum, j, g)
+                    wp.atomic_add(alpha, j, wp.dot(g, g))
+                    wp.atomic_add(neighbours, j, 1)
+        if wp.static(boundary):
+            for s in range(wall_count(nbrs, i)):
+                b = wall_neighbor(nbrs, i, s)
+                d = separation(nbrs, xi, wall_x[b])
+                r2 = wp.dot(d, d)
+                if r2 < h * h:
+                    r = wp.sqrt(r2)
+                    rho += wall_psi[b] * spiky(r, h)
+                    grad += wall_psi[b] * params.gradient_scale * spiky_gradient(d, r, h)
+                    count += 1
+        denominator = wp.dot(grad, grad) + squares
+        a = float(0.0)
+        scale = params.rest_density / h  # |m ∇W| ~ ρ0/h
+        if denominator > FACTOR_FLOOR * scale * scale:
+            a = 1.0 / denominator
+        density[i] = rho
+        alpha[i] = a
+        neighbours[i] = count
+
+    return density_and_factor
+
+
+@functools.cache
+def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
+    """One Jacobi update of a solve's κ: the density rate Dρ_i/Dt (kg/m³/s) of u = v + c a (c = 0 for
+    the divergence solve, Δt for the density solve), the residual e_i, the increment δ_i of κ_i,
+    κ_i + δ_i = max(κ_i + e_i α_i s, 0), and the error summed into ``error`` (kg/m³).
+    Divergence: e = Dρ/Dt (0 with fewer than ``MIN_NEIGHBOURS``), s = 1 (κ in m²/s), error
+    max(e, 0) Δt. Density: e = ρ_i + Δt Dρ/Dt − ρ0, s = 1/Δt² (κ in m⁵/(kg s²), the unit of p/ρ²),
+    error max(e, 0), and p_i = κ_i ρ_i² (Pa) written.
+    ``half``: ``delta`` starts zeroed and collects the rate shares of earlier rows (each pair's
+    share is the same from both sides)."""
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def solve_residual(
+        nbrs: Neighbors,
+        x: wp.array(dtype=wp.vec3),
+        v: wp.array(dtype=wp.vec3),
+        accel: wp.array(dtype=wp.vec3),
+        wall_x: wp.array(dtype=wp.vec3),
+        wall_v: wp.array(dtype=wp.vec3),
+        wall_psi: wp.array(dtype=float),
+        params: SphParams,
+        clock: wp.array(dtype=wp.float64),
+        density: wp.array(dtype=float),
+        alpha: wp.array(dtype=float),
+        neighbours: wp.array(dtype=int),
+        kappa: wp.array(dtype=float),
+        delta: wp.array(dtype=float),
+        pressure: wp.array(dtype=float),
+        error: wp.array(dtype=float),
+    ):
+        i = wp.tid()
+        xi = x[i]
+        h, m = params.support_radius, params.mass
+        dt = float(clock[1])
+        c = float(0.0)
+        if wp.static(not divergence):
+            c = dt
+        ui = v[i] + c * accel[i]
+        rate = float(0.0)
+        if wp.static(half):
+            rate = delta[i]
+        for s in range(fluid_count(nbrs, i)):
+            j = fluid_neighbor(nbrs, i, s)
+            d = separation(nbrs, xi, x[j])
+            r2 = wp.dot(d, d)
+            if r2 < h * h:
+                grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
+                share = m * wp.dot(ui - (v[j] + c * accel[j]), grad_w)
+                rate += share
+                if wp.static(half):
+                    wp.atomic_add(delta, j, share)
+        if wp.static(boundary):
+            for s in range(wall_count(nbrs, i)):
+                b = wall_neighbor(nbrs, i, s)
+                d = separation(nbrs, xi, wall_x[b])
+                r2 = wp.dot(d, d)
+                if r2 < h * h:
+                    grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
+                    rate += wall_psi[b] * wp.dot(ui - wall_v[b], grad_w)
+        # projected Jacobi: κ_i + δ_i = max(κ_i + e_i α_i (/Δt²), 0), so a warm start that was too
+        # strong is taken back where the fluid now expands, and κ never pulls (p ≥ 0)
+        k = kappa[i]
+        e = float(0.0)
+        scale = alpha[i]
+        if wp.static(divergence):
+            if neighbours[i] >= MIN_NEIGHBOURS:
+                e = rate
+            residual = wp.max(e, 0.0) * dt
+        else:
+            e = density[i] + dt * rate - params.rest_density
+            residual = wp.max(e, 0.0)
+            scale = 0.0
+            if dt > 0.0:
+                scale = alpha[i] / (dt * dt)
+        step = wp.max(k + RELAXATION * e * scale, 0.0) - k
+        k += step
+        kappa[i] = k
+        delta[i] = step
+        if wp.static(not divergence):
+            pressure[i] = k * density[i] * density[i]
+        if residual > 0.0:
+            wp.atomic_add(error, 0, residual)
+
+    return solve_residual
+
+
+@functools.cache
+def pressure_change_kernel(boundary: bool, half: bool) -> wp.Kernel:
+    """target_i −= Σ_j m (κ_i + κ_j) ∇W_ij + Σ_b Ψ_b κ_i ∇W_ib for κ = ``kappa``: the pressure
+    acceleration (m/s², target a, κ in p/ρ² units) or the divergence solve's velocity change (m/s,
+    target v). Bender & Koschier 2017 eqs. 11 and 14 (symmetric, so momentum is kept).
+    ``half``: the opposite share goes to the later row, which has not run yet. Nothing while the
+    solve's ``go`` flag is down (a step of no time, see :func:`begin_solve`)."""
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def pressure_change(
+        nbrs: Neighbors,
+        x: wp.array(dtype=wp.vec3),
+        wall_x: wp.array(dtype=wp.vec3),
+        wall_psi: wp.array(dtype=float),
+        params: SphParams,
+        kappa: wp.array(dtype=float),
+        go: wp.array(dtype=int),
+        target: wp.array(dtype=wp.vec3),
+    ):
+        i = wp.tid()
+        if go[0] == 0:  # an idle step (the frame's end reached): no change
+            return
+        xi = x[i]
+        ki = kappa[i]
+        h, m = params.support_radius, params.mass
+        change = wp.vec3(0.0)
+        for s in range(fluid_count(nbrs, i)):
+            j = fluid_neighbor(nbrs, i, s)
+            kj = kappa[j]
+            if ki != 0.0 or kj != 0.0:
+                d = separation(nbrs, xi, x[j])
+                r2 = wp.dot(d, d)
+                if r2 < h * h:
+                    f = m * (ki + kj) * params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
+                    change -= f
+                    if wp.static(half):
+                        wp.atomic_add(target, j, f)
+        if wp.static(boundary):
+            if ki != 0.0:
+                for s in range(wall_count(nbrs, i)):
+                    b = wall_neighbor(nbrs, i, s)
+                    d = separation(nbrs, xi, wall_x[b])
+                    r2 = wp.dot(d, d)
+                    if r2 < h * h:
+                        change -= wall_psi[b] * ki * params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
+        target[i] = target[i] + change
+
+    return pressure_change
+
+
+@wp.struct
+class SolveControl:
+    """When one solve stops: mean error ≤ tolerance (kg/m³) after ≥ fewest iterations, or at most."""
+
+    tolerance: float
+    fewest: int
+    most: int
+
+
+@wp.kernel(enable_backward=False)
+def begin_solve(clock: wp.array(dtype=wp.float64), divergence: int, iteration: wp.array(dtype=int),
+                go: wp.array(dtype=int)):  # fmt: skip
+    """Start a solve, unless the step takes no time: a captured chunk has a fixed number of
+    substeps, and those after the frame's end has been reached (Δt = 0) must leave v as it is (the
+    divergence solve runs before the step's Δt is chosen: idle when t has reached t_end)."""
+    iteration[0] = 0
+    idle = clock[1] == wp.float64(0.0)
+    if divergence != 0:
+        idle = clock[0] >= clock[2]
+    go[0] = int(not idle)
+
+
+@wp.kernel(enable_backward=False)
+def decide(
+    error: wp.array(dtype=float),
+    count: int,
+    control: SolveControl,
+    iteration: wp.array(dtype=int),
+    go: wp.array(dtype=int),
+    totals: wp.array(dtype=int),
+    last_error: wp.array(dtype=float),
+):
+    """After an iteration: go on while it < fewest, or the mean error is above the tolerance and
+    it < most; on stopping, add the step's iterations to the totals."""
+    it = iteration[0] + 1
+    iteration[0] = it
+    mean = error[0] / float(wp.max(count, 1))
+    error[0] = 0.0
+    more = it < control.most and (it < control.fewest or mean > control.tolerance)
+    go[0] = int(more)
+    if not more:
+        totals[ITERATIONS] += it
+        totals[MOST] = wp.max(totals[MOST], it)
+        totals[SOLVES] += 1
+        if mean > control.tolerance:
+            totals[AT_MAXIMUM] += 1
+        last_error[0] = mean
+
+
+class IterativeSolve:
+    """One of DFSPH's two solves: its control, its κ (carried by the state), its device counters."""
+
+    def __init__(self, name: str, kappa: wp.array, control: SolveControl, capacity: int, device, residual):
+        self.name, self.kappa, self.control, self.residual = name, kappa, control, residual
+        with wp.ScopedDevice(device):
+            self.delta = wp.zeros(capacity, dtype=float)
+            self.error = wp.zeros(1, dtype=float)
+            self.last_error = wp.zeros(1, dtype=float)
+            self.iteration = wp.zeros(1, dtype=int)
+            self.go = wp.zeros(1, dtype=int)
+            self.totals = wp.zeros(4, dtype=int)
+
+
+class DFSPH:
+    """The DFSPH pressure: two iterative solves around the non-pressure accelerations."""
+
+    name = "dfsph"
+    sound_speed = 0.0  # the time step is bound by the flow, not by a sound speed
+
+    def __init__(self, terms: Terms, half: bool, settings: DFSPHSolve, rest_density: float, state, device):
+        self.terms, self.half, self.settings, self.rest_density = terms, half, settings, rest_density
+        boundary = terms.boundary
+        self._factor = density_factor_kernel(boundary, half)
+        self._normals = normals_kernel(half) if terms.surface_tension else None
+        self._accelerations = acceleration_kernel(terms, with_pressure=False, half=half)
+        self._change = pressure_change_kernel(boundary, half)
+        with wp.ScopedDevice(device):
+            self.alpha = wp.zeros(state.capacity, dtype=float)
+            self.neighbours = wp.zeros(state.capacity, dtype=int)
+        density = SolveControl()
+        density.tolerance = settings.density_tolerance * rest_density
+        density.fewest, density.most = settings.min_iterations, settings.max_iterations
+        divergence = SolveControl()
+        divergence.tolerance = settings.divergence_tolerance * rest_density
+        divergence.fewest, divergence.most = settings.divergence_min_iterations, settings.divergence_max_iterations
+        self.density_solve = IterativeSolve(
+            "density", state.scalars["kappa_density"], density, state.capacity, device,
+            residual_kernel(False, boundary, half),
+        )  # fmt: skip
+        self.divergence_solve = IterativeSolve(
+            "divergence", state.scalars["kappa_divergence"], divergence, state.capacity, device,
+            residual_kernel(True, boundary, half),
+        )  # fmt: skip
+        self.solves = (self.density_solve, self.divergence_solve) if settings.divergence else (self.density_solve,)
+
+    # the scalar fields the state carries through the cell sort (the solves' warm starts)
+    SCALARS = ("kappa_density", "kappa_divergence")
+
+    @property
+    def device_arrays(self) -> tuple[wp.array, ...]:
+        """The small device arrays a redone chunk restores."""
+        return tuple(a for s in self.solves for a in (s.totals, s.last_error))
+
+    def accelerations(self, sim) -> None:
+        """ρ, α, the divergence-free solve on v, then the non-pressure accelerations in ``accel``."""
+        st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.state.count
+        if self.half:
+            for array in (st.density, st.accel, self.alpha, self.neighbours):
+                array.zero_()
+        wp.launch(
+            self._factor, n, inputs=(nbrs, st.x, walls.x, walls.psi, sim.params),
+            outputs=(st.density, st.accel, self.alpha, self.neighbours),
+        )  # fmt: skip
+        if self._normals is not None:
+            if self.half:
+                st.normal.zero_()
+            wp.launch(self._normals, n, inputs=(nbrs, st.x, st.density, sim.params, st.normal))
+        if self.settings.divergence:
+            self._solve(sim, self.divergence_solve, st.v)
+        if self.half:
+            st.accel.zero_()
+        wp.launch(
+            self._accelerations,
+            n,
+            inputs=(nbrs, st.x, st.v, st.density, st.pressure, st.normal, walls.x, walls.v, walls.psi, walls.sums,
+                    sim.params, sim.clock),
+            outputs=(st.accel, sim.stats),
+        )  # fmt: skip
+
+    def correct(self, sim) -> None:
+        """The constant-density solve, with this step's Δt: the pressure acceleration added to ``accel``."""
+        self._solve(sim, self.density_solve, sim.state.accel)
+
+    def _solve(self, sim, solve: IterativeSolve, target: wp.array) -> None:
+        """Warm start with the last step's κ, then iterate on the device until the solve stops."""
+        st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.state.count
+        change_inputs = (nbrs, st.x, walls.x, walls.psi, sim.params)
+        divergence = int(solve is self.divergence_solve)
+        wp.launch(begin_solve, 1, inputs=(sim.clock, divergence), outputs=(solve.iteration, solve.go))
+        wp.launch(self._change, n, inputs=(*change_inputs, solve.kappa, solve.go), outputs=(target,))
+
+        def iterate() -> None:
+            if self.half:
+                solve.delta.zero_()
+            wp.launch(
+                solve.residual,
+                n,
+                inputs=(nbrs, st.x, st.v, st.accel, walls.x, walls.v, walls.psi, sim.params, sim.clock, st.density,
+                        self.alpha, self.neighbours),
+                outputs=(solve.kappa, solve.delta, st.pressure, solve.error),
+            )  # fmt: skip
+            wp.launch(self._change, n, inputs=(*change_inputs, solve.delta, solve.go), outputs=(target,))
+            wp.launch(
+                decide, 1, inputs=(solve.error, n, solve.control),
+                outputs=(solve.iteration, solve.go, solve.totals, solve.last_error),
+            )  # fmt: skip
+
+        wp.capture_while(solve.go, iterate)
+
+    def report(self) -> dict:
+        """Iterations per step of each solve since the start (mean and most), the steps that
+        stopped at the maximum, and the last step's mean error as a fraction of ρ0."""
+        out = {}
+        for s in self.solves:
+            totals = s.totals.numpy()
+            solves = max(int(totals[SOLVES]), 1)
+            out[s.name] = {
+                "iterations_mean": float(totals[ITERATIONS]) / solves,
+                "iterations_max": int(totals[MOST]),
+                "steps_at_max_iterations": int(totals[AT_MAXIMUM]),
+                "last_error": float(s.last_error.numpy()[0]) / self.rest_density,
+            }
+        return out
