@@ -20,25 +20,33 @@ def cloud_scene(**physics):
     )
 
 
-@pytest.mark.parametrize("surface_only", [False, True])
-def test_momentum_of_a_random_cloud_is_conserved(surface_only):
+@pytest.mark.parametrize(("solver", "surface_only"), [("wcsph", False), ("wcsph", True), ("dfsph", True)])
+def test_momentum_of_a_random_cloud_is_conserved(solver, surface_only):
     """With surface_only (the default, Wang 2023's |n_i| > l), a pair acts when either particle is
-    at the surface, from both sides alike; otherwise the pair forces would not cancel."""
+    at the surface, from both sides alike; otherwise the pair forces would not cancel. DFSPH's
+    solves change a pair's velocities by opposite amounts (Bender & Koschier 2017 eq. 11)."""
     scene = cloud_scene(
+        solver=solver,
         viscosity=0.05,
         artificial_viscosity=0.1,
         surface_tension={"coefficient": 0.5, "surface_only": surface_only},
     )
     rng = np.random.default_rng(7)
-    x = rng.uniform(0.0, 0.08, (1500, 3))
-    v = rng.normal(0.0, 0.3, (1500, 3)) + [1.0, 0.0, 0.0]
-    solver = Simulation(scene, x, v)
-    p0 = solver.field("velocity").astype(np.float64).sum(axis=0)
+    if solver == "dfsph":  # a jittered block: a uniform random cloud is a ten-fold overlap the solve blows apart
+        x = np.stack(np.meshgrid(*[np.arange(12) * 0.01] * 3), axis=-1).reshape(-1, 3)
+        x = x + rng.uniform(-0.002, 0.002, x.shape)
+    else:
+        x = rng.uniform(0.0, 0.08, (1500, 3))
+    v = rng.normal(0.0, 0.3, (len(x), 3)) + [1.0, 0.0, 0.0]
+    sim = Simulation(scene, x, v)
+    p0 = sim.field("velocity").astype(np.float64).sum(axis=0)
     for _ in range(150):
-        solver.substep(1.0)
-    p1 = solver.field("velocity").astype(np.float64).sum(axis=0)
-    order = np.argsort(solver.field("id"))  # rows are reordered by grid cell as the run goes
-    moved = np.abs(solver.field("position")[order] - x).max()
+        sim.substep(1.0)
+    p1 = sim.field("velocity").astype(np.float64).sum(axis=0)
+    order = np.argsort(sim.field("id"))  # rows are reordered by grid cell as the run goes
+    moved = np.abs(sim.field("position")[order] - x).max()
     assert moved > 0.01  # the cloud really evolved
-    assert np.abs(solver.field("acceleration")).max() > 1.0  # and forces acted
+    assert np.abs(sim.field("acceleration")).max() > 1.0  # and forces acted
+    if solver == "dfsph":
+        assert sim.field("pressure").max() > 0.0  # and the pressure solve did
     assert np.linalg.norm(p1 - p0) / np.linalg.norm(p0) < 1e-5

@@ -21,6 +21,8 @@ Criteria, in the order they are tested:
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import warp as wp
 
@@ -82,6 +84,8 @@ class HealthMonitor:
             self.first_bad = wp.empty(2, dtype=int)
             self.counts = wp.empty(2, dtype=int)
             self.sums = wp.empty(3, dtype=float)
+        self.warnings: list[str] = []  # said once each, also written to the manifest
+        self._at_max: dict[str, int] = {}  # steps whose solve stopped at its maximum, per solve
         self.energy0: float | None = None  # ē at the start, or at the last emission (J/kg)
         self.based_on = (-1, 0)  # (particles emitted, particles out) when the budget was based
 
@@ -124,8 +128,9 @@ class HealthMonitor:
             raise SimulationDiverged(
                 "density",
                 f"particle {int(ids.numpy()[worst])}: ρ/ρ0 = {rho[worst] / rho0:.3g} and {over} of {n} particles "
-                f"over {cfg.max_density_ratio:g} {where}; remedy: raise the sound speed or lower time.cfl",
+                f"over {cfg.max_density_ratio:g} {where}; remedy: {self._density_remedy()}",
             )
+        self._check_solves()
         self._check_energy(energy, max_speed2, where)
         if self.out > cfg.max_out_fraction * n:
             x = solver.field("position")[escaped]
@@ -137,6 +142,26 @@ class HealthMonitor:
             )
         self.deviation = deviation / inside
         return self.deviation
+
+    def _density_remedy(self) -> str:
+        if self.solver.scheme.name == "dfsph":
+            return "lower physics.dfsph.density_tolerance, raise physics.dfsph.max_iterations or lower time.cfl"
+        return "raise the sound speed or lower time.cfl"
+
+    def _check_solves(self) -> None:
+        """Warn (once per solve, and again when it keeps happening) when an iterative pressure solve
+        stopped at its maximum iterations above its tolerance."""
+        for name, report in self.solver.scheme.report().items():
+            count = report["steps_at_max_iterations"]
+            if count > 2 * self._at_max.get(name, 0):
+                self._at_max[name] = count
+                line = (
+                    f"{self.solver.scheme.name} {name} solve stopped at its {report['iterations_max']} iterations "
+                    f"above its tolerance in {count} steps (last mean error {report['last_error']:.2g} ρ0) by step "
+                    f"{self.solver.steps}; lower time.cfl or raise the solve's maximum iterations"
+                )
+                print(f"warning: {line}", file=sys.stderr)
+                self.warnings.append(line)
 
     def fastest(self) -> int:
         """Id of the fastest particle."""
@@ -163,7 +188,7 @@ class HealthMonitor:
         if self.energy0 is None or (solver.emitted, self.out) != self.based_on:  # particles came or went
             self.energy0, self.based_on = energy, (solver.emitted, self.out)
             return
-        budget = abs(self.energy0) + 0.5 * (0.1 * solver.limits.sound_speed) ** 2
+        budget = abs(self.energy0) + 0.5 * (0.1 * solver.params.sound_speed) ** 2
         gain = energy - self.energy0
         if gain > self.config.max_energy_gain * budget:
             raise SimulationDiverged(

@@ -111,6 +111,13 @@ def particle_colors(solver: Simulation, scene: Scene) -> np.ndarray:
     return rgb.numpy()
 
 
+def solve_summary(solver: Simulation) -> str:
+    """The progress bar's iterations per step (mean/most) of each iterative pressure solve."""
+    return " ".join(
+        f"{name} it {r['iterations_mean']:.1f}/{r['iterations_max']}" for name, r in solver.scheme.report().items()
+    )
+
+
 def prepare_output(out_dir: Path) -> None:
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -184,6 +191,7 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
 
     def finish(status: str, **extra) -> dict:
         phases["writer_threads"] = writer.seconds  # per sink, overlapped with the simulation
+        manifest["warnings"] = warnings + monitor.warnings
         manifest.update(
             status=status,
             particles=solver.count,
@@ -194,6 +202,7 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
             wall_time_s=time.perf_counter() - start,
             phase_wall_time_s=phases,
             density_error={"max": max(errors, default=0.0), "mean": float(np.mean(errors)) if errors else 0.0},
+            pressure_solves=solver.scheme.report(),
             **extra,
         )
         atomic_write_json(out_dir / "manifest.json", manifest)
@@ -204,18 +213,19 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
         BarColumn(),
         TextColumn("t = {task.completed:.4f} / {task.total:.4f} s"),
         TextColumn("|ρ/ρ0−1| = {task.fields[error]:.2e}"),
+        TextColumn("{task.fields[solves]}"),
         TimeRemainingColumn(),
     )
     try:
         output(0)
         with Progress(*columns, disable=not progress, transient=False) as bar:
-            task = bar.add_task(scene.name, total=scene.time.end_time, error=errors[-1])
+            task = bar.add_task(scene.name, total=scene.time.end_time, error=errors[-1], solves="")
             for index in range(1, frames + 1):
                 t0 = time.perf_counter()
                 solver.advance_to(min(index / scene.time.fps, scene.time.end_time), check=monitor)
                 phases["simulate"] += time.perf_counter() - t0
                 output(index)
-                bar.update(task, completed=solver.time, error=errors[-1])
+                bar.update(task, completed=solver.time, error=errors[-1], solves=solve_summary(solver))
         t0 = time.perf_counter()
         writer.close()
         phases["writer_drain"] = time.perf_counter() - t0  # waiting for the last frames to be written

@@ -5,23 +5,26 @@ One step, from the positions the neighbour lists were built for:
 1. summed density ρ_i and the factor α_i (2017 eq. 9, in mass units):
    α_i = 1 / (|Σ_j m ∇W_ij + Σ_b Ψ_b ∇W_ib|² + Σ_j |m ∇W_ij|²);
 2. the divergence-free solve on the velocities of the last step (2017 Alg. 2): repeat
-   κᵛ_i = max(Dρ_i/Dt, 0) α_i, v_i −= Σ_j m (κᵛ_i + κᵛ_j) ∇W_ij + Σ_b Ψ_b κᵛ_i ∇W_ib
-   until mean(Dρ/Dt) Δt ≤ η_v ρ0 (Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + Σ_b Ψ_b (v_i − v_b)·∇W_ib);
+   κᵛ_i ← max(κᵛ_i + ω (Dρ_i/Dt) α_i, 0), v_i −= Σ_j m (δ_i + δ_j) ∇W_ij + Σ_b Ψ_b δ_i ∇W_ib (δ the
+   change of κᵛ) until mean(max(Dρ/Dt, 0)) Δt ≤ η_v ρ0,
+   Dρ_i/Dt = Σ_j m (v_i − v_j)·∇W_ij + Σ_b Ψ_b (v_i − v_b)·∇W_ib;
 3. the non-pressure accelerations (:mod:`warpsph.core.accelerations`), then the time step from the
    flow speed (CFL without a sound speed) and the force limits;
 4. the constant-density solve (2017 Alg. 3) on v* = v + Δt a: repeat
-   κ_i = max(ρ_i + Δt Dρ*_i/Dt − ρ0, 0) α_i / Δt², a_i −= Σ_j m (κ_i + κ_j) ∇W_ij + Σ_b Ψ_b κ_i ∇W_ib
-   until mean(max(ρ* − ρ0, 0)) ≤ η ρ0; the accumulated κ_i is p_i/ρ_i², so p_i = κ_i ρ_i² (Pa);
+   κ_i ← max(κ_i + ω (ρ_i + Δt Dρ*_i/Dt − ρ0) α_i / Δt², 0), a_i −= Σ_j m (δ_i + δ_j) ∇W_ij + Σ_b Ψ_b δ_i ∇W_ib
+   until mean(max(ρ* − ρ0, 0)) ≤ η ρ0; κ_i is p_i/ρ_i², so p_i = κ_i ρ_i² (Pa);
 5. the shared integrator: v ← v + Δt a, x ← x + Δt v.
 
 The walls are Akinci 2012 boundary particles (Ψ_b from the walls' own number density); a wall
 particle takes the fluid particle's own κ_i (the standard DFSPH pairing, eq. 2017 §4.4 with
 one-sided boundary terms), and gates bring their velocity v_b into Dρ/Dt. Both solves are
-Jacobi-style and warm-started with the last step's κ (the arrays travel with the particles through
-the cell sort). Their loops run on the device (``wp.capture_while``: a conditional node in a CUDA
-graph, a host loop on the CPU), so a captured chunk holds every iteration. Particles with fewer than
-``MIN_NEIGHBOURS`` neighbours within h (spray, the outer surface layer) get no divergence
-correction: their velocity divergence is that of a free surface, not an error.
+relaxed Jacobi (ω = 0.5: with the spiky gradient, ω = 1 oscillates and grows), projected so that
+κ ≥ 0 (a free surface does not pull), and warm-started with the last step's κ (the arrays travel
+with the particles through the cell sort). Their loops run on the device (``wp.capture_while``: a
+conditional node in a CUDA graph, a host loop on the CPU), so a captured chunk holds every
+iteration. Particles with fewer than ``MIN_NEIGHBOURS`` neighbours within h (spray, the outer
+surface layer) get no divergence correction: their velocity divergence is that of a free surface,
+not an error.
 """
 
 from __future__ import annotations
@@ -385,7 +388,11 @@ class DFSPH:
         self._solve(sim, self.density_solve, sim.state.accel)
 
     def _solve(self, sim, solve: IterativeSolve, target: wp.array) -> None:
-        """Warm start with the last step's κ, then iterate on the device until the solve stops."""
+        """Warm start with the last step's κ, then iterate on the device until the solve stops.
+
+        The whole last κ, not SPlisHSPlasH's half of it: on the slab dam break (a/Δx = 20) its
+        constant-density solve then takes 8.9 iterations a step instead of 36, and the projected
+        update takes back what a too-strong start pushed."""
         st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.state.count
         change_inputs = (nbrs, st.x, walls.x, walls.psi, sim.params)
         divergence = int(solve is self.divergence_solve)
