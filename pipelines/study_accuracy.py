@@ -14,7 +14,8 @@ lists are taken together, the first one naming the runs (e.g. a slab that stays 
     vary: {particles.spacing: [0.0057, 0.0038, 0.0029]}
     # or: vary: {particles.spacing: [...], container.max: [[...], ...]}  (same lengths)
 
-Writes ``study.csv`` (run, curve, value, particles, steps, wall_time_s, device, metric, error),
+Writes ``study.csv`` (run, curve, value, particles, steps, wall_time_s, simulate_time_s, device,
+metric, error),
 ``study.md``, ``error_vs_time.png`` and, for the dam break, ``front.png`` and ``height.png``.
 """
 
@@ -58,6 +59,9 @@ class Study(BaseModel):
     set: dict[str, object] = {}
     curves: dict[str, dict[str, object]] = {"default": {}}
     vary: dict[str, list] = Field(min_length=1)
+    peers: dict[str, list[tuple[float, float]]] = {}
+    """Reference points (wall time s, error) measured with another code, not in this run, drawn on
+    ``error_vs_time.png`` under their name (which says what, where and on what machine)."""
 
     @model_validator(mode="after")
     def _same_lengths(self) -> Study:
@@ -135,10 +139,11 @@ def run_study(
         scene = scene_from_dict(spec["scene"], spec["id"])
         frames = read_run_frames(Path(spec["out"]))
         metrics = measure(study, scene, frames)
+        manifest = json.loads((Path(spec["out"]) / "manifest.json").read_text())
         row = {
             "run": spec["id"], **spec["params"], "particles": record["particles"], "steps": record["steps"],
-            "wall_time_s": record["wall_time_s"], "device": json.loads((Path(spec["out"]) / "manifest.json")
-                                                                     .read_text())["device"],
+            "wall_time_s": record["wall_time_s"], "simulate_time_s": manifest["phase_wall_time_s"]["simulate"],
+            "device": manifest["device"],
             "metric": ERROR_OF[study.metric], "error": metrics[ERROR_OF[study.metric]],
             **{k: v for k, v in metrics.items() if k != ERROR_OF[study.metric]},
         }  # fmt: skip
@@ -194,11 +199,13 @@ def plot_error_vs_time(study: Study, out: Path, rows: list[dict]) -> None:
         pts = [(r["wall_time_s"], r["error"]) for r in rows if r["curve"] == curve and math.isfinite(r["error"])]
         if pts:
             ax.loglog(*zip(*sorted(pts)), "o-", label=curve)
+    for (name, pts), style in zip(study.peers.items(), ("--", ":", "-.")):
+        ax.loglog(*zip(*sorted(pts)), "k", ls=style, marker="x", label=f"{name} (not this run)")
     ax.set_xlabel("wall time (s)")
     ax.set_ylabel(f"error: {ERROR_OF[study.metric]}")
     ax.set_title(f"{study.name}: error against run time ({rows[0]['device']})")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "error_vs_time.png", dpi=120)
     plt.close(fig)

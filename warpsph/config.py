@@ -34,10 +34,11 @@ class FluidBlock(_Model):
     jitter: Annotated[float, Field(ge=0.0, le=0.5)] = 0.0
     """Random displacement of each particle, as a fraction of the spacing (0 = perfect lattice)."""
     hydrostatic: bool = False
-    """Start in hydrostatic balance, as a column held by a gate is: each particle's density is the
-    one the EOS turns into ρ0 |g| d at its depth d below the block's top (as DualSPHysics' GenCase
-    and PySPH's dam breaks start). Needs ``physics.density: continuity``; otherwise the column
-    starts at zero pressure, falls onto itself and overshoots."""
+    """Start in hydrostatic balance, as a column held by a gate is: WCSPH starts each particle at the
+    density the EOS turns into ρ0 |g| d at its depth d below the block's top (as DualSPHysics'
+    GenCase and PySPH's dam breaks start; needs ``physics.density: continuity``, otherwise the column
+    starts at zero pressure, falls onto itself and overshoots); DFSPH starts its pressure solve from
+    p = ρ0 |g| d, which its Jacobi iterations would otherwise take many steps to build up."""
 
     @model_validator(mode="after")
     def _ordered(self) -> FluidBlock:
@@ -405,7 +406,8 @@ class Scene(_Model):
                 "physics.density: dfsph computes the density by summation each step; remove physics.density "
                 "or set it to summation"
             )
-        if self.physics.density == "summation" and any(b.hydrostatic for b in self.fluid_blocks):
+        wcsph = self.physics.solver == "wcsph"
+        if wcsph and self.physics.density == "summation" and any(b.hydrostatic for b in self.fluid_blocks):
             raise ValueError(
                 "fluid_blocks: hydrostatic: true needs physics.density: continuity (a summation density is "
                 "recomputed from the positions)"

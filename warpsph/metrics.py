@@ -116,7 +116,9 @@ def hydrostatic_error(frames: list[dict], scene: Scene, average_time: float = AV
 
     Pressure is sampled at probes Δx/2 apart, at least one support radius from the walls and the
     free surface, and averaged over the frames of the last ``average_time`` seconds (several
-    acoustic periods 4H/c), as one reads a settled tank's gauges; H is the fluid's depth.
+    acoustic periods 4H/c), as one reads a settled tank's gauges; H is the fluid's depth. Beside it,
+    ``pressure_scatter``: the standard deviation of p_i − ρ0 g d_i over the interior particles of
+    the last frame (relative to ρ0 g H), the noise a user sees in the particles' own pressure.
     """
     last = float(frames[-1]["time"])
     window = [f for f in frames if float(f["time"]) >= last - average_time - 1e-9]
@@ -133,9 +135,12 @@ def hydrostatic_error(frames: list[dict], scene: Scene, average_time: float = AV
     diff = (pressure - rho0 * g * (surface - probes[:, 1])) / (rho0 * g * (surface - lo[1]))
     interior = np.all((x >= lo + h - 0.5 * dx) & (x <= hi - h + 0.5 * dx), axis=1)  # the probes' particles
     rho = window[-1]["density"][interior]
+    top = x[:, 1].max() + 0.5 * dx
+    own = window[-1]["pressure"][interior] - rho0 * g * (top - x[interior, 1])
     return {
         "pressure_l2": float(np.sqrt(np.mean(diff**2))),
         "pressure_linf": float(np.abs(diff).max()),
+        "pressure_scatter": float(np.std(own) / (rho0 * g * (top - lo[1]))),
         "density_error": float(np.abs(rho / rho0 - 1).mean()),
         "probes": len(probes),
         "frames_averaged": len(window),

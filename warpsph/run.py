@@ -30,25 +30,29 @@ from warpsph.shapes import ContainerGeometry
 from warpsph.timestep import time_step_warnings
 
 
-def initial_particles(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Positions, velocities (n, 3) and densities (n,) of every fluid block, in scene order: ρ0, or
-    the hydrostatic density below the block's top for blocks marked ``hydrostatic``."""
+def initial_particles(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Positions, velocities (n, 3), densities and pressures (n,) of every fluid block, in scene
+    order: ρ0 and 0, or for blocks marked ``hydrostatic`` the pressure ρ0 |g| d at the depth d below
+    the block's top and the density the EOS turns into it (WCSPH; DFSPH sums its density)."""
     rng = np.random.default_rng(scene.seed)
     spacing, phys = scene.particles.spacing, scene.physics
     g = np.asarray(phys.gravity, dtype=float)
     down = g / max(float(np.linalg.norm(g)), 1e-30)
-    positions, velocities, densities = [np.zeros((0, 3))], [np.zeros((0, 3))], [np.zeros(0)]
+    positions, velocities, densities, pressures = [np.zeros((0, 3))], [np.zeros((0, 3))], [np.zeros(0)], [np.zeros(0)]
     for block in scene.fluid_blocks:
         x = sample_fluid_block(block, spacing, rng)
         positions.append(x)
         velocities.append(np.tile(block.velocity, (len(x), 1)))
-        rho = np.full(len(x), phys.rest_density)
+        rho, p = np.full(len(x), phys.rest_density), np.zeros(len(x))
         if block.hydrostatic:
             corners = np.array(np.meshgrid(*zip(block.min, block.max), indexing="ij")).reshape(3, -1).T
             depth = x @ down - (corners @ down).min()
-            rho = hydrostatic_density(depth, phys.rest_density, float(np.linalg.norm(g)), phys.eos)
+            p = phys.rest_density * float(np.linalg.norm(g)) * np.maximum(depth, 0.0)
+            if phys.solver == "wcsph":
+                rho = hydrostatic_density(depth, phys.rest_density, float(np.linalg.norm(g)), phys.eos)
         densities.append(rho)
-    return np.concatenate(positions), np.concatenate(velocities), np.concatenate(densities)
+        pressures.append(p)
+    return tuple(np.concatenate(a) for a in (positions, velocities, densities, pressures))
 
 
 def build_solver(scene: Scene, device: str | None = None) -> Simulation:
@@ -56,7 +60,7 @@ def build_solver(scene: Scene, device: str | None = None) -> Simulation:
 
     Raises :class:`ConfigError` for a scene without fluid particles or with fluid outside its container.
     """
-    positions, velocities, densities = initial_particles(scene)
+    positions, velocities, densities, pressures = initial_particles(scene)
     if len(positions) == 0 and not scene.emitters:
         raise ConfigError("fluid_blocks: no block holds a particle at this spacing; enlarge a block or add an emitter")
     container = None
@@ -70,8 +74,8 @@ def build_solver(scene: Scene, device: str | None = None) -> Simulation:
                 f"{np.round(positions[outside[0]], 4).tolist()} m); move the blocks inside it"
             )
         inside = phi < -0.25 * scene.particles.spacing  # none in the wall's first half layer
-        positions, velocities, densities = positions[inside], velocities[inside], densities[inside]
-    return Simulation(scene, positions, velocities, container, device, densities)
+        positions, velocities, densities, pressures = (a[inside] for a in (positions, velocities, densities, pressures))
+    return Simulation(scene, positions, velocities, container, device, densities, pressures)
 
 
 def host_copy(solver: Simulation, name: str) -> np.ndarray:

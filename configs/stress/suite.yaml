@@ -24,3 +24,9 @@ cases:
   single_particle:      {set: {fluid_blocks: [{min: [0.1, 0.05, 0.0], max: [0.105715, 0.055715, 0.005715]}]}, expected: completes}
   empty_fluid_block:    {set: {fluid_blocks: [{min: [0.1, 0.05, 0.0], max: [0.1, 0.05, 0.0]}]}, expected: rejected}
   container_below_h:    {set: {container.max: [0.4, 0.17145, 0.005]}, expected: rejected}
+  # DFSPH on the same base: no sound speed, so the impact that needs c = 200 m/s in WCSPH is held by
+  # the solve; coincident particles are still a density the monitor reports
+  dfsph_base:           {set: {physics.solver: dfsph}, expected: completes}
+  dfsph_impact_20_m_s:  {set: {physics.solver: dfsph, fluid_blocks.0.velocity: [20.0, 0.0, 0.0], time.end_time: 0.03}, expected: completes}
+  dfsph_coincident:     {set: {physics.solver: dfsph, fluid_blocks: [{min: [0, 0, 0], max: [0.05715, 0.1143, 0.017145]}, {min: [0, 0, 0], max: [0.05715, 0.1143, 0.017145]}]}, expected: "diverges:density"}
+  dfsph_fixed_dt_10x:   {set: {physics.solver: dfsph, time.dt: 0.02}, expected: "diverges:cfl"}

@@ -1,5 +1,6 @@
 # Hydrostatic tank at three spacings: interior pressure error against ρ0 g depth (L2, relative to ρ0 g H),
-# sampled by probes at least one support radius inside the fluid (so not coarser than Δx = 0.01 m).
+# sampled by probes at least one support radius inside the fluid (so not coarser than Δx = 0.01 m);
+# WCSPH (continuity and summation density) and DFSPH.
 name: hydrostatic_resolution
 scene: ../hydrostatic.yaml
 metric: hydrostatic
@@ -7,5 +8,6 @@ set: {time.fps: 100}   # probes averaged over 25 frames of the last 0.25 s (acou
 curves:
   continuity: {}
   summation: {physics.density: summation}
+  dfsph: {physics.solver: dfsph, physics.density: summation}
 vary:
   particles.spacing: [0.01, 0.00625, 0.005]   # each divides the tank's 5 cm width

@@ -56,6 +56,7 @@ class Simulation:
         container: ContainerGeometry | None = None,
         device: str | None = None,
         densities: np.ndarray | None = None,
+        pressures: np.ndarray | None = None,
     ):
         self.scene = scene
         self.device = wp.get_device(resolve_device(device or scene.device))
@@ -99,6 +100,9 @@ class Simulation:
                     self.terms, self.neighbors.half, scene.physics.dfsph, self.params.rest_density, self.state,
                     self.device,
                 )  # fmt: skip
+                if pressures is not None and len(pressures):  # a start in hydrostatic balance: κ = p/ρ0²
+                    kappa = self.state.scalars["kappa_density"]
+                    wp.copy(kappa, wp.array(np.asarray(pressures) / rho0**2, dtype=float), count=len(pressures))
             else:
                 self.scheme = WCSPH(self.terms, half=self.neighbors.half)
             # the small device arrays a redone chunk restores, and their copies at its start

@@ -51,21 +51,26 @@ ITERATIONS, MOST, AT_MAXIMUM, SOLVES = 0, 1, 2, 3
 @functools.cache
 def density_factor_kernel(boundary: bool, half: bool) -> wp.Kernel:
     """ρ_i = m W(0) + Σ_j m W_ij + Σ_b Ψ_b W_ib (kg/m³, spiky, as WCSPH), the factor α_i (m⁸/kg²,
-    Bender & Koschier 2017 eq. 9 with m_j ∇W_ij in place of their volume-weighted gradient) and the
-    neighbours within h. ``half``: ``density``, ``gradient_sum`` (vec3), ``alpha`` and ``neighbours``
-    start zeroed and collect the shares of earlier rows."""
+    Bender & Koschier 2017 eq. 9 with m_j ∇W_ij in place of their volume-weighted gradient), the
+    neighbours within h, and the walls' sums the solves reuse: ``wall_gradient`` Σ_b Ψ_b ∇W_ib
+    (kg/m⁴) and ``wall_flux`` Σ_b Ψ_b v_b·∇W_ib (kg/m³/s; gates move, walls do not). ``half``:
+    ``density``, ``gradient_sum`` (vec3), ``alpha`` and ``neighbours`` start zeroed and collect the
+    shares of earlier rows."""
 
     @wp.kernel(enable_backward=False, module="unique")
     def density_and_factor(
         nbrs: Neighbors,
         x: wp.array(dtype=wp.vec3),
         wall_x: wp.array(dtype=wp.vec3),
+        wall_v: wp.array(dtype=wp.vec3),
         wall_psi: wp.array(dtype=float),
         params: SphParams,
         density: wp.array(dtype=float),
         gradient_sum: wp.array(dtype=wp.vec3),
         alpha: wp.array(dtype=float),
         neighbours: wp.array(dtype=int),
+        wall_gradient: wp.array(dtype=wp.vec3),
+        wall_flux: wp.array(dtype=float),
     ):
         i = wp.tid()
         xi = x[i]
@@ -97,6 +102,8 @@ def density_factor_kernel(boundary: bool, half: bool) -> wp.Kernel:
                     wp.atomic_add(alpha, j, wp.dot(g, g))
                     wp.atomic_add(neighbours, j, 1)
         if wp.static(boundary):
+            walls = wp.vec3(0.0)
+            flux = float(0.0)
             for s in range(wall_count(nbrs, i)):
                 b = wall_neighbor(nbrs, i, s)
                 d = separation(nbrs, xi, wall_x[b])
@@ -104,8 +111,13 @@ def density_factor_kernel(boundary: bool, half: bool) -> wp.Kernel:
                 if r2 < h * h:
                     r = wp.sqrt(r2)
                     rho += wall_psi[b] * spiky(r, h)
-                    grad += wall_psi[b] * params.gradient_scale * spiky_gradient(d, r, h)
+                    g = wall_psi[b] * params.gradient_scale * spiky_gradient(d, r, h)
+                    walls += g
+                    flux += wp.dot(wall_v[b], g)
                     count += 1
+            grad += walls
+            wall_gradient[i] = walls
+            wall_flux[i] = flux
         denominator = wp.dot(grad, grad) + squares
         a = float(0.0)
         scale = params.rest_density / h  # |m ∇W| ~ ρ0/h
@@ -126,6 +138,7 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
     Divergence: e = Dρ/Dt (0 with fewer than ``MIN_NEIGHBOURS``), s = 1 (κ in m²/s), error
     max(e, 0) Δt. Density: e = ρ_i + Δt Dρ/Dt − ρ0, s = 1/Δt² (κ in m⁵/(kg s²), the unit of p/ρ²),
     error max(e, 0), and p_i = κ_i ρ_i² (Pa) written.
+    The walls' part of the rate is u_i·Σ_b Ψ_b ∇W_ib − Σ_b Ψ_b v_b·∇W_ib from the step's sums.
     ``half``: ``delta`` starts zeroed and collects the rate shares of earlier rows (each pair's
     share is the same from both sides)."""
 
@@ -135,9 +148,8 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
         x: wp.array(dtype=wp.vec3),
         v: wp.array(dtype=wp.vec3),
         accel: wp.array(dtype=wp.vec3),
-        wall_x: wp.array(dtype=wp.vec3),
-        wall_v: wp.array(dtype=wp.vec3),
-        wall_psi: wp.array(dtype=float),
+        wall_gradient: wp.array(dtype=wp.vec3),
+        wall_flux: wp.array(dtype=float),
         params: SphParams,
         clock: wp.array(dtype=wp.float64),
         density: wp.array(dtype=float),
@@ -170,13 +182,7 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
                 if wp.static(half):
                     wp.atomic_add(delta, j, share)
         if wp.static(boundary):
-            for s in range(wall_count(nbrs, i)):
-                b = wall_neighbor(nbrs, i, s)
-                d = separation(nbrs, xi, wall_x[b])
-                r2 = wp.dot(d, d)
-                if r2 < h * h:
-                    grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
-                    rate += wall_psi[b] * wp.dot(ui - wall_v[b], grad_w)
+            rate += wp.dot(ui, wall_gradient[i]) - wall_flux[i]
         # projected Jacobi: κ_i + δ_i = max(κ_i + e_i α_i (/Δt²), 0), so a warm start that was too
         # strong is taken back where the fluid now expands, and κ never pulls (p ≥ 0)
         k = kappa[i]
@@ -206,7 +212,7 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
 
 @functools.cache
 def pressure_change_kernel(boundary: bool, half: bool) -> wp.Kernel:
-    """target_i −= Σ_j m (κ_i + κ_j) ∇W_ij + Σ_b Ψ_b κ_i ∇W_ib for κ = ``kappa``: the pressure
+    """target_i −= Σ_j m (κ_i + κ_j) ∇W_ij + κ_i Σ_b Ψ_b ∇W_ib for κ = ``kappa``: the pressure
     acceleration (m/s², target a, κ in p/ρ² units) or the divergence solve's velocity change (m/s,
     target v). Bender & Koschier 2017 eqs. 11 and 14 (symmetric, so momentum is kept).
     ``half``: the opposite share goes to the later row, which has not run yet. Nothing while the
@@ -216,8 +222,7 @@ def pressure_change_kernel(boundary: bool, half: bool) -> wp.Kernel:
     def pressure_change(
         nbrs: Neighbors,
         x: wp.array(dtype=wp.vec3),
-        wall_x: wp.array(dtype=wp.vec3),
-        wall_psi: wp.array(dtype=float),
+        wall_gradient: wp.array(dtype=wp.vec3),
         params: SphParams,
         kappa: wp.array(dtype=float),
         go: wp.array(dtype=int),
@@ -242,13 +247,7 @@ def pressure_change_kernel(boundary: bool, half: bool) -> wp.Kernel:
                     if wp.static(half):
                         wp.atomic_add(target, j, f)
         if wp.static(boundary):
-            if ki != 0.0:
-                for s in range(wall_count(nbrs, i)):
-                    b = wall_neighbor(nbrs, i, s)
-                    d = separation(nbrs, xi, wall_x[b])
-                    r2 = wp.dot(d, d)
-                    if r2 < h * h:
-                        change -= wall_psi[b] * ki * params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
+            change -= ki * wall_gradient[i]
         target[i] = target[i] + change
 
     return pressure_change
@@ -333,6 +332,10 @@ class DFSPH:
         with wp.ScopedDevice(device):
             self.alpha = wp.zeros(state.capacity, dtype=float)
             self.neighbours = wp.zeros(state.capacity, dtype=int)
+            # Σ_b Ψ_b ∇W_ib and Σ_b Ψ_b v_b·∇W_ib, once per step: the solves' iterations need no wall loop
+            walled = state.capacity if boundary else 1
+            self.wall_gradient = wp.zeros(walled, dtype=wp.vec3)
+            self.wall_flux = wp.zeros(walled, dtype=float)
         density = SolveControl()
         density.tolerance = settings.density_tolerance * rest_density
         density.fewest, density.most = settings.min_iterations, settings.max_iterations
@@ -364,8 +367,8 @@ class DFSPH:
             for array in (st.density, st.accel, self.alpha, self.neighbours):
                 array.zero_()
         wp.launch(
-            self._factor, n, inputs=(nbrs, st.x, walls.x, walls.psi, sim.params),
-            outputs=(st.density, st.accel, self.alpha, self.neighbours),
+            self._factor, n, inputs=(nbrs, st.x, walls.x, walls.v, walls.psi, sim.params),
+            outputs=(st.density, st.accel, self.alpha, self.neighbours, self.wall_gradient, self.wall_flux),
         )  # fmt: skip
         if self._normals is not None:
             if self.half:
@@ -393,8 +396,8 @@ class DFSPH:
         The whole last κ, not SPlisHSPlasH's half of it: on the slab dam break (a/Δx = 20) its
         constant-density solve then takes 8.9 iterations a step instead of 36, and the projected
         update takes back what a too-strong start pushed."""
-        st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.state.count
-        change_inputs = (nbrs, st.x, walls.x, walls.psi, sim.params)
+        st, nbrs, n = sim.state, sim.neighbors.view, sim.state.count
+        change_inputs = (nbrs, st.x, self.wall_gradient, sim.params)
         divergence = int(solve is self.divergence_solve)
         wp.launch(begin_solve, 1, inputs=(sim.clock, divergence), outputs=(solve.iteration, solve.go))
         wp.launch(self._change, n, inputs=(*change_inputs, solve.kappa, solve.go), outputs=(target,))
@@ -405,8 +408,8 @@ class DFSPH:
             wp.launch(
                 solve.residual,
                 n,
-                inputs=(nbrs, st.x, st.v, st.accel, walls.x, walls.v, walls.psi, sim.params, sim.clock, st.density,
-                        self.alpha, self.neighbours),
+                inputs=(nbrs, st.x, st.v, st.accel, self.wall_gradient, self.wall_flux, sim.params, sim.clock,
+                        st.density, self.alpha, self.neighbours),
                 outputs=(solve.kappa, solve.delta, st.pressure, solve.error),
             )  # fmt: skip
             wp.launch(self._change, n, inputs=(*change_inputs, solve.delta, solve.go), outputs=(target,))
