@@ -199,7 +199,8 @@ def test_disk_full_while_writing_is_exit_2(tmp_path, monkeypatch, capsys):
 def test_really_full_filesystem_is_exit_2(tmp_path):
     mnt = tmp_path / "tiny"
     mnt.mkdir()
-    cli = [sys.executable, "-m", "warpsph.cli", "run", str(CONFIG), "--out", f"{mnt}/run", "--quiet"]
+    # --low-disk-ok: the estimate before the run would refuse it; this is the disk filling mid-run
+    cli = [sys.executable, "-m", "warpsph.cli", "run", str(CONFIG), "--out", f"{mnt}/run", "--quiet", "--low-disk-ok"]
     cli += [x for o in COARSE + ["time.end_time=0.05"] for x in ("--set", o)]
     script = f"mount -t tmpfs -o size=48k tmpfs {mnt} || exit 77; exec {shlex.join(cli)}"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}

@@ -37,7 +37,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scene = _scene(args)
     out = run_dir(scene, args.out)
-    manifest = run_scene(scene, out, progress=not args.quiet)
+    manifest = run_scene(scene, out, progress=not args.quiet, low_disk_ok=args.low_disk_ok)
     print(
         f"{manifest['status']}: {manifest['particles']} particles, {manifest['steps']} steps, "
         f"{manifest['simulated_time_s']:.4g} s simulated in {manifest['wall_time_s']:.1f} s on "
@@ -115,6 +115,9 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--end-time", type=float, help="simulated seconds (overrides time.end_time)")
     run.add_argument("--device", help="cpu or cuda:N (overrides device)")
     run.add_argument("--out", help="run directory (default: <output.directory>/<name>)")
+    run.add_argument(
+        "--low-disk-ok", action="store_true", help="warn instead of refusing when the outputs may not fit the disk"
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
 

@@ -353,7 +353,8 @@ class Render(_Model):
 
 class Output(_Model):
     directory: str = "outputs"
-    """Root under which the run's folder <name> is made (``--out`` replaces root and name)."""
+    """Root under which the run's folder <name> is made (``--out`` replaces root and name): a
+    relative path without ``..``, so a scene (or a batch of them) writes inside the output root."""
     formats: tuple[Literal["usd", "vtu", "npz"], ...] = ("usd", "vtu")
     """USD stage (fluid.usdc), VTU series (vtu/ + fluid.pvd), or plain numpy frames (frames/)."""
     fields: tuple[Literal["velocity", "density", "pressure", "speed", "color"], ...] = ("velocity", "color")
@@ -362,6 +363,17 @@ class Output(_Model):
     vtu: VtuOptions = VtuOptions()
     render: Render | None = None
     """Render while the run goes (PNG per frame, MP4 at the end); ``warpsph render`` does it after."""
+
+    @field_validator("directory")
+    @classmethod
+    def _inside(cls, value: str) -> str:
+        path = Path(value)
+        if path.is_absolute() or ".." in path.parts or not value.strip():
+            raise ValueError(
+                f"{value!r} leaves the output root; give a relative path without '..' "
+                "(an absolute or outside folder only from the command line's --out)"
+            )
+        return value
 
 
 class Scene(_Model):
@@ -477,7 +489,7 @@ def _format_error(error: ValidationError, source: str) -> str:
     first = error.errors()[0]
     where = ".".join(str(p) for p in first["loc"] if not str(p).startswith(("function-after", "tagged")))
     more = f" (and {error.error_count() - 1} more)" if error.error_count() > 1 else ""
-    message = first["msg"]
+    message = first["msg"].removeprefix("Value error, ")
     if first["type"] == "extra_forbidden":
         message = "unknown key; remove it or check its spelling (`warpsph schema` lists the keys)"
     return f"{source}: {where or '<top>'}: {message}{more}"
@@ -523,8 +535,17 @@ def read_yaml(path: Path) -> dict:
     """Read a YAML mapping with ``safe_load``; errors name the file and line."""
     if not path.is_file():
         raise ConfigError(f"{path}: file not found; check the path")
+    raw = path.read_bytes()
+    if b"\0" in raw:
+        raise ConfigError(f"{path}: a binary file, not a YAML scene; give the scene's .yaml file")
     try:
-        data = yaml.safe_load(path.read_text())
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); save it as UTF-8"
+        ) from None
+    try:
+        data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -535,8 +556,25 @@ def read_yaml(path: Path) -> dict:
     return data
 
 
+def non_finite(data: Any, path: str = "") -> tuple[str, float] | None:
+    """The first key (dotted path) whose value is a NaN or infinite number, and that value."""
+    if isinstance(data, float) and not math.isfinite(data):
+        return path, data
+    items = data.items() if isinstance(data, dict) else enumerate(data) if isinstance(data, list | tuple) else ()
+    for key, value in items:
+        found = non_finite(value, f"{path}.{key}" if path else str(key))
+        if found:
+            return found
+    return None
+
+
 def scene_from_dict(data: dict, source: str = "<scene>", base_dir: Path | None = None) -> Scene:
-    """Validate a scene mapping; relative file paths in it are taken from ``base_dir``."""
+    """Validate a scene mapping; relative file paths in it are taken from ``base_dir``. A NaN or
+    infinite number anywhere (the file or ``--set``) is refused before anything else."""
+    found = non_finite(data)
+    if found:
+        key, value = found
+        raise ConfigError(f"{source}: {key}: {value} is not a finite number; give a finite value")
     try:
         return Scene.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:

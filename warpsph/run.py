@@ -26,6 +26,7 @@ from warpsph.geometry import sample_fluid_block
 from warpsph.io.sinks import wants_sinks
 from warpsph.io.writer import open_writer
 from warpsph.monitor import HealthMonitor
+from warpsph.preflight import check_disk, check_memory
 from warpsph.shapes import ContainerGeometry
 from warpsph.timestep import time_step_warnings
 
@@ -141,13 +142,20 @@ def versions() -> dict[str, str]:
     }
 
 
-def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: bool = True) -> dict:
+def run_scene(
+    scene: Scene, out_dir: Path, device: str | None = None, progress: bool = True, low_disk_ok: bool = False
+) -> dict:
     """Simulate ``scene`` and write its frames and manifest under ``out_dir``; returns the manifest.
 
+    What the run needs is checked first (memory of the device, disk space of ``out_dir``; with
+    ``low_disk_ok`` too little disk is a warning), before a process is started or a file written.
     Raises :class:`SimulationDiverged` after writing a ``diverged`` manifest.
     """
     start = time.perf_counter()
     device = resolve_device(device or scene.device)
+    target = wp.get_device(device)
+    estimate = check_memory(scene, float(target.free_memory), target.name)
+    disk_warning = check_disk(scene, out_dir, estimate.particles, warn_only=low_disk_ok)
     phases: dict = {"setup": 0.0, "simulate": 0.0, "output": 0.0}
     if scene.output.render is not None:  # no OpenGL: one line before anything is written
         from warpsph.render import check_backend
@@ -162,7 +170,7 @@ def run_scene(scene: Scene, out_dir: Path, device: str | None = None, progress: 
     except BaseException:
         writer.abandon()
         raise
-    warnings = time_step_warnings(solver)
+    warnings = time_step_warnings(solver) + ([disk_warning] if disk_warning else [])
     for line in warnings:
         print(f"warning: {line}", file=sys.stderr)
     monitor = HealthMonitor(solver)
