@@ -107,7 +107,10 @@ def run_one(spec: dict) -> dict:
     record = {"run": spec["id"], **spec["params"], "worker": WORKER["slot"], "pid": os.getpid()}
     try:
         scene = scene_from_dict(spec["scene"], spec["id"])
-        manifest = run_scene(scene, out, device=spec.get("device") or WORKER["device"], progress=False)
+        manifest = run_scene(
+            scene, out, device=spec.get("device") or WORKER["device"], progress=False,
+            resume=bool(spec.get("resume")) and resumable(out, scene),
+        )  # fmt: skip
     except SimulationDiverged as exc:
         manifest = json.loads((out / "manifest.json").read_text())
         manifest.setdefault("diagnostic", str(exc))
@@ -195,6 +198,19 @@ def close_executor(executor, interrupted: bool = False) -> None:
         executor.shutdown()
 
 
+def resumable(out: Path, scene) -> bool:
+    """Whether ``out`` holds a valid checkpoint of this scene (an unfinished run goes on from it;
+    else it starts again)."""
+    from warpsph.checkpoint import latest
+    from warpsph.errors import ConfigError
+
+    try:
+        latest(out, scene)
+    except ConfigError:
+        return False
+    return True
+
+
 def completed(out: Path, scene: dict) -> dict | None:
     """The manifest of a completed run of this very scene in ``out`` (else None: run it again)."""
     path = out / "manifest.json"
@@ -257,6 +273,7 @@ def run_batch(
     for run in runs:
         run["out"] = str(out / run["id"])
         run["device"] = None  # the worker's
+        run["resume"] = resume
         if not (resume and completed(Path(run["out"]), run["scene"])):
             todo.append(run)
     records, interrupted = execute(todo, sweep.name, workers, dask, scheduler, progress, devices or ["cpu"])

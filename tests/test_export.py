@@ -173,8 +173,8 @@ def test_disk_full_while_writing_is_exit_2(tmp_path, monkeypatch, capsys):
         def __init__(self, scene):
             self.scene = scene
 
-        def open(self, out_dir):
-            self.threads = SinkThreads(make_sinks(self.scene, out_dir))
+        def open(self, out_dir, done=()):
+            self.threads = SinkThreads(make_sinks(self.scene, out_dir, done))
 
         def submit(self, index, time_s, fields):
             self.threads.submit(index, time_s, fields)

@@ -35,9 +35,14 @@ def run_dir(scene: Scene, out: str | None) -> Path:
 def cmd_run(args: argparse.Namespace) -> int:
     from warpsph.run import run_scene
 
-    scene = _scene(args)
-    out = run_dir(scene, args.out)
-    manifest = run_scene(scene, out, progress=not args.quiet, low_disk_ok=args.low_disk_ok)
+    if args.resume:  # the run's own resolved scene; only its end time may change
+        out = Path(args.out or args.config)
+        args.config = str(out / "scene.resolved.yaml")
+        scene = _scene(args)
+    else:
+        scene = _scene(args)
+        out = run_dir(scene, args.out)
+    manifest = run_scene(scene, out, progress=not args.quiet, low_disk_ok=args.low_disk_ok, resume=args.resume)
     print(
         f"{manifest['status']}: {manifest['particles']} particles, {manifest['steps']} steps, "
         f"{manifest['simulated_time_s']:.4g} s simulated in {manifest['wall_time_s']:.1f} s on "
@@ -112,6 +117,11 @@ def parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="simulate a scene and write its frames")
     scene_args(run)
+    run.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out (or CONFIG, a run directory) from its newest checkpoint; --end-time extends it",
+    )
     run.add_argument("--end-time", type=float, help="simulated seconds (overrides time.end_time)")
     run.add_argument("--device", help="cpu or cuda:N (overrides device)")
     run.add_argument("--out", help="run directory (default: <output.directory>/<name>)")

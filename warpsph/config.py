@@ -351,6 +351,14 @@ class Render(_Model):
     """Sprite size in pixels; default from the particle spacing and the camera's view."""
 
 
+class Checkpoint(_Model):
+    """The whole solver state, written every ``every_frames`` frames (the last ``keep`` kept), so that
+    ``warpsph run --resume RUN_DIR`` continues a killed run or extends a finished one."""
+
+    every_frames: Annotated[int, Field(ge=1)] = 10
+    keep: Annotated[int, Field(ge=1)] = 2
+
+
 class Output(_Model):
     directory: str = "outputs"
     """Root under which the run's folder <name> is made (``--out`` replaces root and name): a
@@ -363,6 +371,7 @@ class Output(_Model):
     vtu: VtuOptions = VtuOptions()
     render: Render | None = None
     """Render while the run goes (PNG per frame, MP4 at the end); ``warpsph render`` does it after."""
+    checkpoint: Checkpoint | None = None
 
     @field_validator("directory")
     @classmethod

@@ -89,6 +89,15 @@ class HealthMonitor:
         self.energy0: float | None = None  # ē at the start, or at the last emission (J/kg)
         self.based_on = (-1, 0)  # (particles emitted, particles out) when the budget was based
 
+    def state(self) -> dict:
+        """What a checkpoint keeps of the monitor: its baselines and what it has said."""
+        return {"out": self.out, "deviation": self.deviation, "energy0": self.energy0,
+                "based_on": list(self.based_on), "at_max": self._at_max, "warnings": self.warnings}  # fmt: skip
+
+    def restore(self, state: dict) -> None:
+        self.out, self.deviation, self.energy0 = state["out"], state["deviation"], state["energy0"]
+        self.based_on, self._at_max, self.warnings = tuple(state["based_on"]), state["at_max"], state["warnings"]
+
     def __call__(self) -> float:
         solver = self.solver
         state = solver.state

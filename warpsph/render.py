@@ -195,6 +195,13 @@ class RenderSink:
         self.renderer: Renderer | None = None
         self.written: list[Path] = []
 
+    def resume(self, done: list[tuple[int, float]]) -> None:
+        """Continue a run whose frames ``done`` are on disk: the movie keeps their pictures."""
+        self.written = [p for i, _ in done if (p := self.run_dir / "png" / f"frame_{i:05d}.png").exists()]
+
+    def flush(self) -> None:
+        """Nothing is pending: a picture is on disk when ``write`` returns."""
+
     def write(self, index: int, time: float, fields: dict[str, np.ndarray]) -> None:
         if self.renderer is None:  # made on the thread that renders
             self.renderer = Renderer(self.scene, self.options)

@@ -14,6 +14,7 @@ import yaml
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 import warpsph
+from warpsph import checkpoint
 from warpsph.atomic import atomic_write_bytes, atomic_write_json
 from warpsph.color import color_centre, position_color_kernel, velocity_color_kernel
 from warpsph.config import Scene, frame_count
@@ -116,6 +117,17 @@ def particle_colors(solver: Simulation, scene: Scene) -> np.ndarray:
     return rgb.numpy()
 
 
+def frames_on_disk(out_dir: Path, scene: Scene, run: dict) -> list[tuple[int, float]]:
+    """(index, time s) of the checkpointed run's frames whose files are all on disk: the ones a
+    resumed run's writers keep (a kill may have come before the writer caught up)."""
+    patterns = {"usd": "usd/frame_{:05d}.usdc", "vtu": "vtu/frame_{:05d}.vtu", "npz": "frames/frame_{:05d}.npz"}
+    return [
+        (i, t)
+        for i, t in enumerate(run["times"])
+        if all((out_dir / patterns[f].format(i)).exists() for f in scene.output.formats)
+    ]
+
+
 def solve_summary(solver: Simulation) -> str:
     """The progress bar's iterations per step (mean/most) of each iterative pressure solve."""
     return " ".join(
@@ -143,19 +155,27 @@ def versions() -> dict[str, str]:
 
 
 def run_scene(
-    scene: Scene, out_dir: Path, device: str | None = None, progress: bool = True, low_disk_ok: bool = False
+    scene: Scene,
+    out_dir: Path,
+    device: str | None = None,
+    progress: bool = True,
+    low_disk_ok: bool = False,
+    resume: bool = False,
 ) -> dict:
     """Simulate ``scene`` and write its frames and manifest under ``out_dir``; returns the manifest.
 
     What the run needs is checked first (memory of the device, disk space of ``out_dir``; with
     ``low_disk_ok`` too little disk is a warning), before a process is started or a file written.
-    Raises :class:`SimulationDiverged` after writing a ``diverged`` manifest.
+    With ``resume``, the run continues from the newest checkpoint in ``out_dir`` (frames after it
+    are written again, and appended up to the scene's end time). Raises :class:`SimulationDiverged`
+    after writing a ``diverged`` manifest.
     """
     start = time.perf_counter()
     device = resolve_device(device or scene.device)
     target = wp.get_device(device)
     estimate = check_memory(scene, float(target.free_memory), target.name)
     disk_warning = check_disk(scene, out_dir, estimate.particles, warn_only=low_disk_ok)
+    saved = checkpoint.latest(out_dir, scene) if resume else None
     phases: dict = {"setup": 0.0, "simulate": 0.0, "output": 0.0}
     if scene.output.render is not None:  # no OpenGL: one line before anything is written
         from warpsph.render import check_backend
@@ -166,7 +186,7 @@ def run_scene(
         solver = build_solver(scene, device)  # bad geometry is reported before anything is written
         prepare_output(out_dir)
         atomic_write_bytes(out_dir / "scene.resolved.yaml", yaml.safe_dump(scene.model_dump(mode="json")).encode())
-        writer.open(out_dir)
+        writer.open(out_dir, frames_on_disk(out_dir, scene, saved["meta"]["run"]) if saved else ())
     except BaseException:
         writer.abandon()
         raise
@@ -191,14 +211,29 @@ def run_scene(
     phases["setup"] = time.perf_counter() - start
     frames = frame_count(scene)
     errors: list[float] = []
+    times: list[float] = []
+    first = 1
+    if saved:
+        run = checkpoint.restore(solver, monitor, saved)
+        errors, times, first = run["errors"], run["times"], run["frame"] + 1
+        phases["simulate"] = run["simulate_s"]
+        manifest["frames"] = first
+        manifest["resumed_from_frame"] = run["frame"]
+    every = scene.output.checkpoint.every_frames if scene.output.checkpoint else 0
 
     def output(index: int) -> None:
         t0 = time.perf_counter()
         # frame 0 is checked here; later frames were checked by the last chunk of advance_to
         errors.append(monitor() if index == 0 else monitor.deviation)
+        times.append(solver.time)
         if wants_sinks(scene):
             writer.submit(index, solver.time, frame_fields(solver, scene, monitor.out))
         manifest["frames"] = index + 1
+        if every and (index % every == 0 or index == frames):
+            run = {"frame": index, "errors": errors, "times": times, "simulate_s": phases["simulate"]}
+            data = checkpoint.encode(solver, monitor, run)
+            writer.checkpoint(checkpoint.path_of(out_dir, index), data, scene.output.checkpoint.keep)
+            solver.neighbors.invalidate()  # a resumed run rebuilds its lists here; so does this one
         phases["output"] += time.perf_counter() - t0
 
     def finish(status: str, **extra) -> dict:
@@ -229,10 +264,11 @@ def run_scene(
         TimeRemainingColumn(),
     )
     try:
-        output(0)
+        if not saved:
+            output(0)
         with Progress(*columns, disable=not progress, transient=False) as bar:
             task = bar.add_task(scene.name, total=scene.time.end_time, error=errors[-1], solves="")
-            for index in range(1, frames + 1):
+            for index in range(first, frames + 1):
                 t0 = time.perf_counter()
                 solver.advance_to(min(index / scene.time.fps, scene.time.end_time), check=monitor)
                 phases["simulate"] += time.perf_counter() - t0

@@ -28,6 +28,12 @@ class NpzSink:
         np.savez(buffer, time=np.float64(time), **fields)
         atomic_write_bytes(self.folder / f"frame_{index:05d}.npz", buffer.getvalue())
 
+    def resume(self, done: list[tuple[int, float]]) -> None:
+        """Nothing to carry: each frame is its own file."""
+
+    def flush(self) -> None:
+        """Nothing is pending: a frame is on disk when ``write`` returns."""
+
     def close(self) -> None:
         """Nothing is held open."""
 

@@ -14,6 +14,10 @@ from warpsph.config import Scene
 class Sink(Protocol):
     def write(self, index: int, time: float, fields: dict[str, np.ndarray]) -> None: ...
 
+    def resume(self, done: list[tuple[int, float]]) -> None: ...
+
+    def flush(self) -> None: ...
+
     def close(self) -> None: ...
 
 
@@ -31,8 +35,9 @@ def preload(scene: Scene) -> None:
         importlib.import_module(MODULES[name])
 
 
-def make_sinks(scene: Scene, out_dir: Path) -> list[Sink]:
-    """The writers of ``output.formats``, plus the renderer of ``output.render``."""
+def make_sinks(scene: Scene, out_dir: Path, done: list[tuple[int, float]] = ()) -> list[Sink]:
+    """The writers of ``output.formats``, plus the renderer of ``output.render``; a resumed run's
+    sinks go on from its frames ``done`` (index, time s)."""
     sinks: list[Sink] = []
     for fmt in scene.output.formats:
         if fmt == "usd":
@@ -52,4 +57,7 @@ def make_sinks(scene: Scene, out_dir: Path) -> list[Sink]:
         from warpsph.render import RenderSink
 
         sinks.append(RenderSink(out_dir, scene))
+    if done:
+        for sink in sinks:
+            sink.resume(list(done))
     return sinks

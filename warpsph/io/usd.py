@@ -56,6 +56,13 @@ class UsdSink:
         self._layer = None
         self.schema = UsdGeom.Points if points else UsdGeom.PointInstancer
 
+    def resume(self, done: list[tuple[int, float]]) -> None:
+        """Continue a run whose frames ``done`` (index, time s) are on disk: the stage keeps them."""
+        self.frames = [i for i, _ in done]
+
+    def flush(self) -> None:
+        """Nothing is pending: a frame is on disk when ``write`` returns."""
+
     # -- attributes a frame carries, with their USD types ------------------------------------
     def _attribute_types(self):
         position = "points" if self.points else "positions"

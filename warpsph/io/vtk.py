@@ -64,6 +64,10 @@ class VtuSink:
             vertices, triangles = ContainerGeometry(scene.container).surface()
             _write_vtu(run_dir / "container.vtu", vertices, [("triangle", triangles)], {})
 
+    def resume(self, done: list[tuple[int, float]]) -> None:
+        """Continue a run whose frames ``done`` (index, time s) are on disk: the PVD keeps them."""
+        self._finished = {i: (float(t), f"vtu/frame_{i:05d}.vtu") for i, t in done}
+
     def write(self, index: int, time: float, fields: dict[str, np.ndarray]) -> None:
         self._raise_failed()
         self._slots.acquire()
@@ -85,6 +89,11 @@ class VtuSink:
             self._finished[index] = (float(time), name)
             entries = [self._finished[i] for i in sorted(self._finished)]
             atomic_write_bytes(self.run_dir / "fluid.pvd", pvd_text(entries).encode())
+
+    def flush(self) -> None:
+        """Wait until every frame given so far is written (and listed in the PVD)."""
+        for future in self._futures:
+            future.result()
 
     def _raise_failed(self) -> None:
         for future in self._futures:

@@ -26,9 +26,25 @@ from pathlib import Path
 
 import numpy as np
 
+from warpsph.checkpoint import write_checkpoint
 from warpsph.config import Scene, scene_from_dict
 from warpsph.errors import ConfigError, OutputError
 from warpsph.io.sinks import Sink, make_sinks, preload, wants_sinks
+
+
+class Barrier:
+    """A file written once every sink has written every frame queued before it: a checkpoint,
+    which then never names a frame that a kill could have left unwritten."""
+
+    def __init__(self, path: Path, data: bytes, keep: int, parties: int):
+        self.path, self.data, self.keep, self.left = path, data, keep, parties
+        self.lock = threading.Lock()
+
+    def arrive(self) -> None:
+        with self.lock:
+            self.left -= 1
+            if self.left == 0:
+                write_checkpoint(self.path, self.data, self.keep)
 
 
 class _SinkThread:
@@ -54,7 +70,11 @@ class _SinkThread:
 
     def _work(self) -> None:
         while (item := self.queue.get()) is not None:
-            if self.error is None:
+            if isinstance(item, Barrier):  # every frame before it is on disk: say so
+                if self.error is None:
+                    self._guarded(self.sink.flush)
+                self._guarded(item.arrive)
+            elif self.error is None:
                 self._guarded(self.sink.write, *item)
 
     def stop(self) -> None:
@@ -86,6 +106,13 @@ class SinkThreads:
         for t in self._threads:
             t.queue.put((index, time_s, fields))
 
+    def checkpoint(self, path: Path, data: bytes, keep: int) -> None:
+        """Write ``data`` to ``path`` once every sink has written the frames queued so far."""
+        self._raise()
+        barrier = Barrier(path, data, keep, len(self._threads))
+        for t in self._threads:
+            t.queue.put(barrier)
+
     def close(self) -> None:
         """Write what is queued, stop the threads, close the sinks; re-raise a writing error."""
         for t in self._threads:
@@ -116,10 +143,10 @@ def serve(frames_fd: int, status_fd: int) -> None:
         scene = scene_from_dict(frames.recv(), "scene")
         preload(scene)
         try:
-            out_dir = frames.recv()
+            out_dir, done = frames.recv()
         except EOFError:  # abandoned before anything was written
             return
-        threads = SinkThreads(make_sinks(scene, Path(out_dir)))
+        threads = SinkThreads(make_sinks(scene, Path(out_dir), done))
         while True:
             try:
                 message = frames.recv()
@@ -127,15 +154,20 @@ def serve(frames_fd: int, status_fd: int) -> None:
                 break
             if message[0] == "close":
                 break
+            if message[0] == "checkpoint":
+                threads.checkpoint(Path(message[1]), frames.recv_bytes(), message[2])
+                continue
             _, index, time_s, layout = message
             fields = {
                 name: np.frombuffer(frames.recv_bytes(), dtype=dtype).reshape(shape) for name, dtype, shape in layout
             }
             threads.submit(index, time_s, fields)
         threads.close()
-        status.send(("closed", threads.seconds))
+        with contextlib.suppress(OSError):  # the simulating process may be gone (Ctrl-C): no one to tell
+            status.send(("closed", threads.seconds))
     except BaseException as exc:
-        status.send(("error", *_describe(exc)))
+        with contextlib.suppress(OSError):
+            status.send(("error", *_describe(exc)))
         if threads is not None:
             with contextlib.suppress(BaseException):  # the first error is the one reported
                 threads.close()
@@ -170,9 +202,10 @@ class WriterProcess:
         self._space = threading.Condition()
         self._sender = threading.Thread(target=self._send, name="warpsph-writer-pipe", daemon=True)
 
-    def open(self, out_dir: Path) -> None:
-        """Start writing into ``out_dir`` (it exists and is writable)."""
-        self._frames.send(str(out_dir))
+    def open(self, out_dir: Path, done: list[tuple[int, float]] = ()) -> None:
+        """Start writing into ``out_dir`` (it exists and is writable), after the frames ``done``
+        (index, time s) of a resumed run."""
+        self._frames.send((str(out_dir), list(done)))
         self._sender.start()
 
     def abandon(self) -> None:
@@ -185,7 +218,13 @@ class WriterProcess:
         item = None
         try:
             while (item := self._queue.get()) is not None:
-                index, time_s, fields, size = item
+                if item[0] == "checkpoint":
+                    _, path, data, keep, size = item
+                    self._frames.send(("checkpoint", str(path), keep))
+                    self._frames.send_bytes(data)
+                    self._sent(size)
+                    continue
+                _, index, time_s, fields, size = item
                 arrays = {name: np.ascontiguousarray(a) for name, a in fields.items()}
                 layout = [(name, a.dtype.str, a.shape) for name, a in arrays.items()]
                 self._frames.send(("frame", index, time_s, layout))
@@ -198,9 +237,9 @@ class WriterProcess:
         except BaseException as exc:
             self._error = exc
         if item is not None:  # never leave the simulation blocked on a full buffer: take frames until close
-            self._sent(item[3])
+            self._sent(item[-1])
             while (item := self._queue.get()) is not None:
-                self._sent(item[3])
+                self._sent(item[-1])
 
     def _sent(self, size: int) -> None:
         with self._space:
@@ -228,7 +267,16 @@ class WriterProcess:
         with self._space:
             self._space.wait_for(lambda: self._queued_bytes == 0 or self._queued_bytes + size <= self._buffer_bytes)
             self._queued_bytes += size
-        self._queue.put((index, time_s, fields, size))
+        self._queue.put(("frame", index, time_s, fields, size))
+
+    def checkpoint(self, path: Path, data: bytes, keep: int) -> None:
+        """Write a checkpoint once the frames submitted before it are on disk (in the writer process)."""
+        self._poll(wait=False)
+        if self._error is not None:
+            raise self._error
+        with self._space:
+            self._queued_bytes += len(data)
+        self._queue.put(("checkpoint", path, data, keep, len(data)))
 
     def close(self) -> None:
         """Write what is queued, stop the writer process; re-raise its first error."""
@@ -246,7 +294,7 @@ class NoWriter:
 
     seconds: dict[str, float] = {}
 
-    def open(self, out_dir: Path) -> None:
+    def open(self, out_dir: Path, done: list[tuple[int, float]] = ()) -> None:
         pass
 
     def abandon(self) -> None:
@@ -254,6 +302,9 @@ class NoWriter:
 
     def submit(self, index: int, time_s: float, fields: dict[str, np.ndarray]) -> None:
         pass
+
+    def checkpoint(self, path: Path, data: bytes, keep: int) -> None:
+        write_checkpoint(path, data, keep)
 
     def close(self) -> None:
         pass
