@@ -194,7 +194,7 @@ def plot_error_vs_time(study: Study, out: Path, rows: list[dict]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig, ax = plt.subplots(figsize=(6, 6))
     for curve in study.curves:
         pts = [(r["wall_time_s"], r["error"]) for r in rows if r["curve"] == curve and math.isfinite(r["error"])]
         if pts:
@@ -205,7 +205,7 @@ def plot_error_vs_time(study: Study, out: Path, rows: list[dict]) -> None:
     ax.set_ylabel(f"error: {ERROR_OF[study.metric]}")
     ax.set_title(f"{study.name}: error against run time ({rows[0]['device']})")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14))
     fig.tight_layout()
     fig.savefig(out / "error_vs_time.png", dpi=120)
     plt.close(fig)
@@ -246,7 +246,7 @@ def plot_runs(
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
