@@ -25,6 +25,7 @@ CASES = {
         "emitters.0: flow_rate",
     ),
     "frames-beyond-disk": (SCENE.encode(), ["time.fps=1.0e9"], "time.fps: 1e+09"),
+    "frames-shorter-than-the-step": (SCENE.encode(), ["time.dt=1.0e-3", "time.fps=5000"], "time.fps: 5000"),
     "output-outside-root": (SCENE.replace("output:\n", "output:\n  directory: ../../../../tmp/x\n").encode(), [],
                             "output.directory: '../../../../tmp/x' leaves the output root"),
     "output-absolute": (SCENE.encode(), ["output.directory=/tmp/x"], "output.directory: '/tmp/x'"),

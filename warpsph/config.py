@@ -418,6 +418,11 @@ class Scene(_Model):
             )
             if render.color != "position" and not set(needs) & set(fields):
                 raise ValueError(f"output.render.color {render.color!r} needs one of {list(needs)} in output.fields")
+        if self.time.dt is not None and 1.0 / self.time.fps < self.time.dt:
+            raise ValueError(
+                f"time.fps: {self.time.fps:g} frames/s puts frames {1.0 / self.time.fps:.3g} s apart, shorter than "
+                f"the fixed time.dt {self.time.dt:g} s; lower time.fps to at most {1.0 / self.time.dt:.3g}"
+            )
         if self.time.cfl >= self.monitor.max_courant:
             raise ValueError(
                 f"time.cfl {self.time.cfl:g} must be below monitor.max_courant {self.monitor.max_courant:g}"
