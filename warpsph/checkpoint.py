@@ -20,6 +20,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import warp as wp
 
 from warpsph.atomic import atomic_write_bytes
 from warpsph.config import Scene
@@ -40,7 +41,7 @@ def scene_key(scene: Scene) -> str:
 def encode(sim, monitor, run: dict) -> bytes:
     """The checkpoint of frame ``run["frame"]``: an npz of the state and a JSON record, then its SHA-256."""
     st = sim.state
-    arrays = {f"state_{k}": a[: st.count].numpy() for k, a in enumerate(st._carried())}
+    arrays = {f"state_{k}": a[: st.count].numpy() for k, a in enumerate(st.carried())}
     arrays |= {f"device_{k}": a.numpy() for k, a in enumerate((sim.clock, sim.stats, *sim.scheme.device_arrays))}
     meta = {
         "version": VERSION,
@@ -101,11 +102,9 @@ def latest(run_dir: Path, scene: Scene) -> dict:
 def restore(sim, monitor, checkpoint: dict) -> dict:
     """Put the checkpoint's state into a freshly built ``sim`` and ``monitor``; returns the run's
     own record (frame, frame times, density errors, phases)."""
-    import warp as wp
-
     meta, st = checkpoint["meta"], sim.state
     st.count = meta["count"]
-    for k, array in enumerate(st._carried()):
+    for k, array in enumerate(st.carried()):
         values = checkpoint[f"state_{k}"]
         wp.copy(array, wp.array(values, dtype=array.dtype, device=sim.device), count=len(values))
     for k, array in enumerate((sim.clock, sim.stats, *sim.scheme.device_arrays)):

@@ -117,17 +117,6 @@ def particle_colors(solver: Simulation, scene: Scene) -> np.ndarray:
     return rgb.numpy()
 
 
-def frames_on_disk(out_dir: Path, scene: Scene, run: dict) -> list[tuple[int, float]]:
-    """(index, time s) of the checkpointed run's frames whose files are all on disk: the ones a
-    resumed run's writers keep (a kill may have come before the writer caught up)."""
-    patterns = {"usd": "usd/frame_{:05d}.usdc", "vtu": "vtu/frame_{:05d}.vtu", "npz": "frames/frame_{:05d}.npz"}
-    return [
-        (i, t)
-        for i, t in enumerate(run["times"])
-        if all((out_dir / patterns[f].format(i)).exists() for f in scene.output.formats)
-    ]
-
-
 def solve_summary(solver: Simulation) -> str:
     """The progress bar's iterations per step (mean/most) of each iterative pressure solve."""
     return " ".join(
@@ -186,7 +175,8 @@ def run_scene(
         solver = build_solver(scene, device)  # bad geometry is reported before anything is written
         prepare_output(out_dir)
         atomic_write_bytes(out_dir / "scene.resolved.yaml", yaml.safe_dump(scene.model_dump(mode="json")).encode())
-        writer.open(out_dir, frames_on_disk(out_dir, scene, saved["meta"]["run"]) if saved else ())
+        # the writer wrote the checkpoint after every frame before it was on disk
+        writer.open(out_dir, list(enumerate(saved["meta"]["run"]["times"])) if saved else ())
     except BaseException:
         writer.abandon()
         raise

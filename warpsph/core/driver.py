@@ -98,11 +98,8 @@ class Simulation:
             if scheme_class is DFSPH:
                 self.scheme = DFSPH(
                     self.terms, self.neighbors.half, scene.physics.dfsph, self.params.rest_density, self.state,
-                    self.device,
+                    self.device, pressures,
                 )  # fmt: skip
-                if pressures is not None and len(pressures):  # a start in hydrostatic balance: κ = p/ρ0²
-                    kappa = self.state.scalars["kappa_density"]
-                    wp.copy(kappa, wp.array(np.asarray(pressures) / rho0**2, dtype=float), count=len(pressures))
             else:
                 self.scheme = WCSPH(self.terms, half=self.neighbors.half)
             # the small device arrays a redone chunk restores, and their copies at its start
@@ -112,8 +109,8 @@ class Simulation:
             self._chunk_saved = tuple(wp.empty_like(a) for a in self._chunk_start)
         self.domain, self.domain_box = make_domain(scene, container)
         self.origin = np.zeros(3) if container is None else np.asarray(container.bounds()[0])
-        # DFSPH's step is bound by the flow speed alone (its pressure is solved, not propagated)
-        self.limits = TimeStepLimits.from_scene(scene, 0.0 if scheme_class is DFSPH else sound_speed(scene))
+        speed = self.scheme.sound_speed  # DFSPH: 0, its step bound by the flow (its pressure is solved)
+        self.limits = TimeStepLimits.from_scene(scene, sound_speed(scene) if speed is None else speed)
         self._integrate = integrate_kernel(container is not None, self.terms.periodic)
         self.steps = 0
         self.emitted = 0

@@ -51,9 +51,10 @@ class ParticleState:
             self.normal = wp.zeros(capacity, dtype=wp.vec3) if normals else None
             self.scalars = {name: wp.zeros(capacity, dtype=float) for name in scalars}
             self._id_scratch = wp.empty_like(self.ids)
-            self._saved = tuple(wp.empty_like(a) for a in self._carried())
+            self._saved = tuple(wp.empty_like(a) for a in self.carried())
 
-    def _carried(self) -> tuple[wp.array, ...]:
+    def carried(self) -> tuple[wp.array, ...]:
+        """The arrays that travel with the particles: gathered in cell order, saved, checkpointed."""
         return (self.x, self.v, self.density, self.ids, *self.scalars.values())
 
     def reorder(self, order: wp.array) -> None:
@@ -63,7 +64,7 @@ class ParticleState:
         copy of itself; its arrays stay the same, and captured graphs that refer to them stay valid."""
         n = self.count
         scratch_of = {wp.vec3: self.accel, wp.float32: self.pressure, wp.int32: self._id_scratch}
-        for source in self._carried():
+        for source in self.carried():
             scratch = scratch_of[source.dtype]
             wp.launch(gather, n, inputs=(order, source), outputs=(scratch,), device=self.device)
             wp.copy(source, scratch, count=n)
@@ -72,11 +73,11 @@ class ParticleState:
 
     def save(self) -> None:
         """Copy the carried state aside (the start of a chunk that may have to be redone)."""
-        for saved, array in zip(self._saved, self._carried()):
+        for saved, array in zip(self._saved, self.carried()):
             wp.copy(saved, array, count=self.count)
 
     def restore(self) -> None:
-        for saved, array in zip(self._saved, self._carried()):
+        for saved, array in zip(self._saved, self.carried()):
             wp.copy(array, saved, count=self.count)
 
     def append(self, positions: np.ndarray, velocity: np.ndarray, density: float, first_id: int) -> None:
@@ -99,7 +100,7 @@ class ParticleState:
         return getattr(self, FIELDS[name])[: self.count].numpy()
 
     def nbytes_per_particle(self) -> int:
-        arrays = [*self._carried(), self.pressure, self.accel, self._id_scratch, *self._saved]
+        arrays = [*self.carried(), self.pressure, self.accel, self._id_scratch, *self._saved]
         if self.normal is not None:
             arrays.append(self.normal)
         return sum(a.capacity for a in arrays) // max(self.capacity, 1)

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import functools
 
+import numpy as np
 import warp as wp
 
 from warpsph.config import DFSPHSolve
@@ -322,7 +323,11 @@ class DFSPH:
     name = "dfsph"
     sound_speed = 0.0  # the time step is bound by the flow, not by a sound speed
 
-    def __init__(self, terms: Terms, half: bool, settings: DFSPHSolve, rest_density: float, state, device):
+    def __init__(
+        self, terms: Terms, half: bool, settings: DFSPHSolve, rest_density: float, state, device,
+        pressures: np.ndarray | None = None,
+    ):  # fmt: skip
+        """``pressures`` (Pa, per active particle): a start in hydrostatic balance, κ = p/ρ0²."""
         self.terms, self.half, self.settings, self.rest_density = terms, half, settings, rest_density
         boundary = terms.boundary
         self._factor = density_factor_kernel(boundary, half)
@@ -351,6 +356,9 @@ class DFSPH:
             residual_kernel(True, boundary, half),
         )  # fmt: skip
         self.solves = (self.density_solve, self.divergence_solve) if settings.divergence else (self.density_solve,)
+        if pressures is not None and len(pressures):
+            start = wp.array(np.asarray(pressures) / rest_density**2, dtype=float, device=device)
+            wp.copy(self.density_solve.kappa, start, count=len(pressures))
 
     # the scalar fields the state carries through the cell sort (the solves' warm starts)
     SCALARS = ("kappa_density", "kappa_divergence")

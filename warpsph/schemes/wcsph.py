@@ -103,6 +103,7 @@ class WCSPH:
     """The WCSPH pressure: an EOS of the density, then every force in one pass."""
 
     name = "wcsph"
+    sound_speed: float | None = None  # the scene's EOS sets the time step's sound speed
     SCALARS: tuple[str, ...] = ()  # nothing carried from step to step but the state
     device_arrays: tuple[wp.array, ...] = ()
 
