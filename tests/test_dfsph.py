@@ -9,6 +9,7 @@ import warp as wp
 
 from warpsph.config import load_scene, scene_from_dict
 from warpsph.kernels import lattice_offsets
+from warpsph.metrics import hydrostatic_error
 from warpsph.run import build_solver
 
 ROOT = Path(__file__).parents[1]
@@ -87,21 +88,28 @@ def test_divergence_solve_removes_a_compressing_velocity_field():
     assert 1 < report["iterations_max"] < 400
 
 
-def test_tank_at_rest_stays_at_rest_with_the_density_error_under_its_tolerance():
-    """From its hydrostatic pressure; DFSPH's tank is not as still as WCSPH's (|v| < 0.01 m/s there):
-    its particles keep moving at up to 0.1 m/s, about 7 % of √(2 g H), and it sits 0.7 % light."""
+def test_tank_at_rest_stays_at_rest_with_its_pressure_hydrostatic():
+    """From its hydrostatic pressure, gravity on: the density error under its tolerance, the tank
+    at its rest density, and the probes' pressure within 3 % of ρ0 g d (L2 over ρ0 g H; 2.0 %
+    measured with half the last κ as the warm start, 18 % with the whole: README, DFSPH). DFSPH's
+    tank is not as still as WCSPH's (|v| < 0.01 m/s there): its particles keep moving at up to
+    0.1 m/s, about 7 % of √(2 g H)."""
     scene = load_scene(
         ROOT / "configs" / "hydrostatic.yaml",
         ["device=cpu", "physics.solver=dfsph", "physics.density=summation", "fluid_blocks.0.hydrostatic=true"],
     )
     solver = build_solver(scene)
-    solver.advance_to(scene.time.end_time)
+    frames = []
+    for k in range(1, round(scene.time.end_time * scene.time.fps) + 1):
+        solver.advance_to(k / scene.time.fps)
+        frames.append({"time": solver.time, **{f: solver.field(f).copy() for f in ("position", "pressure", "density")}})
     speed = np.linalg.norm(solver.field("velocity"), axis=1)
     assert speed.max() < 0.15  # √(2 g H) = 1.5 m/s
     report = solver.scheme.report()["density"]
     assert report["last_error"] <= scene.physics.dfsph.density_tolerance
     assert report["steps_at_max_iterations"] == 0
-    assert abs(solver.field("density").mean() / scene.physics.rest_density - 1.0) < 0.015
+    assert abs(solver.field("density").mean() / scene.physics.rest_density - 1.0) < 0.003
+    assert hydrostatic_error(frames, scene)["pressure_l2"] < 0.03
 
 
 @pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])

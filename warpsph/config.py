@@ -224,6 +224,10 @@ class DFSPHSolve(_Model):
     """Most constant-density iterations per step; a step that needs more is counted and warned about."""
     divergence_min_iterations: Annotated[int, Field(ge=1)] = 1
     divergence_max_iterations: Annotated[int, Field(ge=1)] = 100
+    warm_start: Annotated[float, Field(ge=0.0, le=1.0)] = 0.5
+    """Each solve starts from this fraction of the last step's κ: 0.5 as SPlisHSPlasH; 1.0 takes
+    about a third of the iterations in a dam break, with the same front, but lets the solves'
+    leftover error build up: a tank at rest then ends about 18 % off ρ0 g d (0.5: under 2 %)."""
     divergence: bool = True
     """Run the divergence-free solve (off: the constant-density solve alone, as IISPH/PBF do)."""
 

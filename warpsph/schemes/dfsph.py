@@ -19,8 +19,8 @@ The walls are Akinci 2012 boundary particles (Ψ_b from the walls' own number de
 particle takes the fluid particle's own κ_i (the standard DFSPH pairing, eq. 2017 §4.4 with
 one-sided boundary terms), and gates bring their velocity v_b into Dρ/Dt. Both solves are
 relaxed Jacobi (ω = 0.5: with the spiky gradient, ω = 1 oscillates and grows), projected so that
-κ ≥ 0 (a free surface does not pull), and warm-started with the last step's κ (the arrays travel
-with the particles through the cell sort). Their loops run on the device (``wp.capture_while``: a
+κ ≥ 0 (a free surface does not pull), and warm-started with a fraction of the last step's κ (the
+arrays travel with the particles through the cell sort). Their loops run on the device (``wp.capture_while``: a
 conditional node in a CUDA graph, a host loop on the CPU), so a captured chunk holds every
 iteration. Particles with fewer than ``MIN_NEIGHBOURS`` neighbours within h (spray, the outer
 surface layer) get no divergence correction: their velocity divergence is that of a free surface,
@@ -277,6 +277,14 @@ def begin_solve(clock: wp.array(dtype=wp.float64), divergence: int, iteration: w
 
 
 @wp.kernel(enable_backward=False)
+def warm_start(fraction: float, go: wp.array(dtype=int), kappa: wp.array(dtype=float)):
+    """κ_i ← fraction × the last step's κ_i, the solve's start (nothing in an idle step)."""
+    i = wp.tid()
+    if go[0] != 0:
+        kappa[i] = fraction * kappa[i]
+
+
+@wp.kernel(enable_backward=False)
 def decide(
     error: wp.array(dtype=float),
     count: int,
@@ -399,15 +407,19 @@ class DFSPH:
         self._solve(sim, self.density_solve, sim.state.accel)
 
     def _solve(self, sim, solve: IterativeSolve, target: wp.array) -> None:
-        """Warm start with the last step's κ, then iterate on the device until the solve stops.
+        """Warm start with a fraction of the last step's κ (``warm_start``), then iterate on the
+        device until the solve stops.
 
-        The whole last κ, not SPlisHSPlasH's half of it: on the slab dam break (a/Δx = 20) its
-        constant-density solve then takes 8.9 iterations a step instead of 36, and the projected
-        update takes back what a too-strong start pushed."""
+        Half of it by default, as SPlisHSPlasH: the whole last κ takes 8.4 density iterations a
+        step on the slab dam break (a/Δx = 20) instead of 26.6, with the same front, but the error
+        the solve leaves (it counts compression only) builds up from step to step, and a tank at
+        rest ends 18 % off ρ0 g d instead of 1.7 % (README, DFSPH)."""
         st, nbrs, n = sim.state, sim.neighbors.view, sim.state.count
         change_inputs = (nbrs, st.x, self.wall_gradient, sim.params)
         divergence = int(solve is self.divergence_solve)
         wp.launch(begin_solve, 1, inputs=(sim.clock, divergence), outputs=(solve.iteration, solve.go))
+        if self.settings.warm_start != 1.0:
+            wp.launch(warm_start, n, inputs=(self.settings.warm_start, solve.go), outputs=(solve.kappa,))
         wp.launch(self._change, n, inputs=(*change_inputs, solve.kappa, solve.go), outputs=(target,))
 
         def iterate() -> None:
