@@ -60,8 +60,11 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     from warpsph.io.export import export_run
 
-    count = export_run(Path(args.run_dir), args.to)
-    print(f"exported {count} frames of {args.run_dir} as {args.to}")
+    if args.to is None and not args.surface:
+        raise ConfigError("export: give --to usd|vtu, --surface, or both")
+    count = export_run(Path(args.run_dir), args.to, args.surface)
+    what = " with surfaces" if args.surface else ""
+    print(f"exported {count} frames of {args.run_dir}{what} as {args.to or 'its usd/vtu formats'}")
     return 0
 
 
@@ -89,7 +92,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     run_dir = Path(args.run_dir)
     scene = run_scene_file(run_dir)
     options = (scene.output.render or Render()).model_dump()
-    options.update({k: v for k, v in (("size", args.size), ("fps", args.fps), ("color", args.color)) if v})
+    given = (("size", args.size), ("fps", args.fps), ("color", args.color), ("style", args.style))
+    options.update({k: v for k, v in given if v})
     try:
         options = Render.model_validate(options)
     except ValidationError as exc:
@@ -135,9 +139,12 @@ def parser() -> argparse.ArgumentParser:
     scene_args(validate)
     validate.set_defaults(func=cmd_validate)
 
-    export = sub.add_parser("export", help="write a finished run's stored frames as USD or VTU")
+    export = sub.add_parser("export", help="write a finished run's stored frames as USD or VTU, or add surfaces")
     export.add_argument("run_dir", help="folder a run wrote")
-    export.add_argument("--to", choices=("usd", "vtu"), required=True)
+    export.add_argument("--to", choices=("usd", "vtu"))
+    export.add_argument(
+        "--surface", action="store_true", help="reconstruct each frame's surface mesh (to --to, else the run's formats)"
+    )
     export.set_defaults(func=cmd_export)
 
     render = sub.add_parser("render", help="render a finished run to PNG frames and an MP4, off-screen")
@@ -146,6 +153,7 @@ def parser() -> argparse.ArgumentParser:
     render.add_argument("--fps", type=float, help="movie frame rate (default the run's fps)")
     render.add_argument("--frames", type=parse_frames, help="A:B, frame indices to render (B excluded)")
     render.add_argument("--color", choices=("velocity", "position", "speed", "density", "pressure"))
+    render.add_argument("--style", choices=("particles", "surface"), help="spheres, or the reconstructed surface")
     render.add_argument("--quiet", action="store_true", help="no progress bar")
     render.set_defaults(func=cmd_render)
 

@@ -9,7 +9,7 @@ standard sectors (Smith 1978; the paper's code swaps sectors 0, 2 and 4).
 import numpy as np
 import warp as wp
 
-from warpsph.config import Scene
+from warpsph.config import Color, Scene
 from warpsph.kernels import PI
 from warpsph.shapes import ContainerGeometry
 
@@ -62,6 +62,33 @@ def position_color_kernel(
     i = wp.tid()
     p = position[i] - centre
     rgb[i] = paper_color(p[0], p[1], scale, exponent)
+
+
+def color_scale(scene: Scene) -> float:
+    """The magnitude that maps to full saturation: ``color.scale``, or for ``auto`` an estimate
+    fixed from the scene alone, before the run, so that every frame written while the run goes and
+    any later render use the same scale (no flicker, no second pass over the frames). Velocity
+    space: the speed a particle reaches falling freely from the top of the fluid's start (blocks,
+    nozzles) to the bottom of the container, sqrt(v0² + 2|g|H), v0 the fastest start; position
+    space: the container's (else the starting fluid's) half-diagonal in the x–y plane."""
+    color = scene.color or Color()
+    if color.scale != "auto":
+        return color.scale
+    fluid = [np.asarray(b, dtype=float) for b in scene.fluid_extent()]
+    inside = scene.container is not None
+    box = [np.asarray(b, dtype=float) for b in ContainerGeometry(scene.container).bounds()] if inside else fluid
+    if color.space == "position":
+        return float(np.linalg.norm((box[1] - box[0])[:2]) / 2) or 1.0
+    g = np.asarray(scene.physics.gravity, dtype=float)
+    up = -g / max(float(np.linalg.norm(g)), 1e-30)
+    drop = max(0.0, float((_corners(*fluid) @ up).max() - (_corners(*box) @ up).min()))
+    v0 = max([float(np.linalg.norm(b.velocity)) for b in scene.fluid_blocks] + [e.speed for e in scene.emitters])
+    return float(np.sqrt(v0**2 + 2.0 * float(np.linalg.norm(g)) * drop)) or 1.0
+
+
+def _corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The eight corners (8, 3) of the box [lo, hi]."""
+    return np.array(np.meshgrid(*zip(lo, hi), indexing="ij")).reshape(3, -1).T
 
 
 def color_centre(scene: Scene, positions: np.ndarray) -> np.ndarray:

@@ -309,8 +309,10 @@ class Color(_Model):
     """The paper's HSV colouring (Wang 2023, Algorithm 1)."""
 
     space: Literal["velocity", "position"] = "velocity"
-    scale: PositiveFloat = 1.0
-    """Magnitude (m/s, or m for position) that maps to full saturation."""
+    scale: PositiveFloat | Literal["auto"] = 1.0
+    """Magnitude (m/s, or m for position) that maps to full saturation; ``auto`` fixes it from the
+    scene before the run (:func:`warpsph.color.color_scale`: the free-fall speed of the fluid's drop,
+    or the container's x–y radius), so stored frames and any later render share one scale."""
     exponent: PositiveFloat = 2.0
     """S = (|(x, y)| / scale)^exponent; 2 in the paper."""
 
@@ -326,6 +328,21 @@ class VtuOptions(_Model):
     compression: Literal["zlib", "none"] = "zlib"
     """zlib (about half the bytes) or none: about 6× faster to write a frame, 1.6× larger, for fast
     GPU runs of millions of particles whose writer would otherwise trail the simulation."""
+
+
+class Surface(_Model):
+    """A triangle mesh of the fluid's surface per frame, reconstructed by splashsurf (Löschner et
+    al. 2023, pysplashsurf): marching cubes on the SPH colour field of the particles (kernel support
+    = the scene's support radius), weighted Laplacian smoothing, the particles' colours interpolated
+    to the vertices. Written as ``/World/Surface`` in the USD stage and ``surface.pvd`` for ParaView."""
+
+    cell_size: Annotated[float, Field(gt=0.05, le=2.0)] = 0.5
+    """Marching-cubes cell edge as a fraction of the particle spacing."""
+    iso_level: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.6
+    """Level of the colour field (1 = inside a full kernel of particles) where the surface lies;
+    0.6 keeps a sphere's and a block's volume within 1.5 % (tests/test_surface.py)."""
+    smoothing_iterations: Annotated[int, Field(ge=0, le=200)] = 10
+    """Weighted Laplacian smoothing passes over the vertices (0 = the raw marching-cubes mesh)."""
 
 
 class Camera(_Model):
@@ -345,6 +362,9 @@ class Render(_Model):
     fps: PositiveFloat | None = None
     """Movie frame rate; default the scene's output fps (real time)."""
     color: Literal["velocity", "position", "speed", "density", "pressure"] = "velocity"
+    style: Literal["particles", "surface"] = "particles"
+    """Shaded spheres, or the reconstructed surface (``output.surface``'s settings, else the
+    defaults) shaded smoothly with the colours interpolated to its vertices."""
     camera: Camera | None = None
     """Default: looks at the container from the front, slightly above and to the side."""
     point_size: PositiveFloat | None = None
@@ -371,6 +391,9 @@ class Output(_Model):
     vtu: VtuOptions = VtuOptions()
     render: Render | None = None
     """Render while the run goes (PNG per frame, MP4 at the end); ``warpsph render`` does it after."""
+    surface: Surface | None = None
+    """Reconstruct the fluid's surface each frame and write it with the formats usd and vtu
+    (``warpsph export RUN_DIR --surface`` does it after)."""
     checkpoint: Checkpoint | None = None
 
     @field_validator("directory")

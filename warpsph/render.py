@@ -1,11 +1,13 @@
 """Off-screen rendering of a run's frames with pyvista: PNG frames and an H.264 MP4.
 
-Particles are drawn as shaded spheres (point sprites; Gaussian splats above a million particles)
-coloured by the paper's HSV mapping (Wang 2023, Algorithm 1) of velocity or position, or by a
-scalar (speed, density, pressure) through a colour map with a scalar bar; the container is drawn
-as translucent faces with edges. Needs no display: VTK renders through EGL (Mesa llvmpipe on a
-CPU machine, the NVIDIA driver on a GPU one). :func:`check_backend` tries that in a child process
-first, because VTK can crash the process instead of raising when no OpenGL back end loads.
+Particles are drawn as shaded spheres (point sprites; Gaussian splats above a million particles),
+or with ``style: surface`` the fluid's reconstructed surface (:mod:`warpsph.surface`) is drawn,
+shaded smoothly with its vertex normals; either is coloured by the paper's HSV mapping (Wang 2023,
+Algorithm 1) of velocity or position, or by a scalar (speed, density, pressure) through a colour
+map with a scalar bar; the container is drawn as translucent faces with edges. Needs no display:
+VTK renders through EGL (Mesa llvmpipe on a CPU machine, the NVIDIA driver on a GPU one).
+:func:`check_backend` tries that in a child process first, because VTK can crash the process
+instead of raising when no OpenGL back end loads.
 """
 
 from __future__ import annotations
@@ -20,10 +22,11 @@ import numpy as np
 import warp as wp
 
 from warpsph.atomic import atomic_path
-from warpsph.color import color_centre, position_color_kernel, velocity_color_kernel
+from warpsph.color import color_centre, color_scale, position_color_kernel, velocity_color_kernel
 from warpsph.config import Color, Render, Scene
 from warpsph.errors import ConfigError
 from warpsph.shapes import ContainerGeometry
+from warpsph.surface import SurfaceMesh, reconstruct, surface_options
 
 GL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri"
 SPLAT_ABOVE = 1_000_000
@@ -74,20 +77,18 @@ def paper_colors(frame: dict[str, np.ndarray], space: str, scene: Scene) -> np.n
     """RGB (n, 3) in [0, 1] from velocity or position by the paper's Algorithm 1 (Warp, CPU)."""
     if space == "velocity" and "color" in frame and scene.color is not None and scene.color.space == "velocity":
         return frame["color"]
-    color = scene.color or Color()
+    color, scale = scene.color or Color(), color_scale(scene)
     n = len(frame["position"])
     rgb = wp.empty(n, dtype=wp.vec3, device="cpu")
     if space == "velocity":
         if "velocity" not in frame:
             raise ConfigError("render --color velocity: the run stored no velocity; add it to output.fields")
         v = wp.array(frame["velocity"], dtype=wp.vec3, device="cpu")
-        wp.launch(velocity_color_kernel, n, inputs=(v, color.scale, color.exponent, rgb), device="cpu")
+        wp.launch(velocity_color_kernel, n, inputs=(v, scale, color.exponent, rgb), device="cpu")
     else:
         centre = color_centre(scene, frame["position"])
         x = wp.array(frame["position"], dtype=wp.vec3, device="cpu")
-        wp.launch(
-            position_color_kernel, n, inputs=(x, wp.vec3(*centre), color.scale, color.exponent, rgb), device="cpu"
-        )
+        wp.launch(position_color_kernel, n, inputs=(x, wp.vec3(*centre), scale, color.exponent, rgb), device="cpu")
     return rgb.numpy()
 
 
@@ -137,30 +138,28 @@ class Renderer:
 
     def image(self, frame: dict[str, np.ndarray]) -> np.ndarray:
         """The frame rendered as an (height, width, 3) uint8 array."""
-        pv, opts = self.pv, self.options
+        opts = self.options
         points = np.asarray(frame["position"], dtype=np.float32)
-        cloud = pv.PolyData(points)
-        style = {"style": "points_gaussian", "emissive": False} if len(points) > SPLAT_ABOVE else {}
-        size = max(2.0, opts.point_size or self._point_size(points))
         if self._actor is not None:
             self.plotter.remove_actor(self._actor)
             for title in list(self.plotter.scalar_bars.keys()):
                 self.plotter.remove_scalar_bar(title)
         if len(points) == 0:  # before an emitter starts: only the container
             self._actor = None
-        elif opts.color in SCALAR_MAPS:
-            cloud[opts.color] = values = scalar_values(frame, opts.color)
-            if self._clim is None:  # one range for the whole movie, so colours do not flicker
-                self._clim = (float(values.min()), float(values.max()) or 1.0)
-            self._actor = self.plotter.add_mesh(
-                cloud, scalars=opts.color, cmap=SCALAR_MAPS[opts.color], render_points_as_spheres=True,
-                point_size=size, clim=self._clim, scalar_bar_args={"title": opts.color, "color": "white"}, **style,
-            )  # fmt: skip
         else:
-            cloud["rgb"] = (np.clip(paper_colors(frame, opts.color, self.scene), 0, 1) * 255).astype(np.uint8)
-            self._actor = self.plotter.add_mesh(
-                cloud, scalars="rgb", rgb=True, render_points_as_spheres=True, point_size=size, **style
-            )
+            scalar = opts.color in SCALAR_MAPS
+            values = scalar_values(frame, opts.color) if scalar else paper_colors(frame, opts.color, self.scene)
+            if scalar and self._clim is None:  # one range for the whole movie, so colours do not flicker
+                self._clim = (float(values.min()), float(values.max()) or 1.0)
+            draw = self._surface if opts.style == "surface" else self._particles
+            geometry, look = draw(frame, points, values)
+            if scalar:
+                look.update(scalars="value", cmap=SCALAR_MAPS[opts.color], clim=self._clim,
+                            scalar_bar_args={"title": opts.color, "color": "white"})  # fmt: skip
+            else:
+                geometry["value"] = (np.clip(geometry["value"], 0, 1) * 255).astype(np.uint8)
+                look.update(scalars="value", rgb=True)
+            self._actor = self.plotter.add_mesh(geometry, **look)
         if not self._camera_set:
             cam = opts.camera
             if cam is None:
@@ -173,6 +172,30 @@ class Renderer:
             self._camera_set = True
         return self.plotter.screenshot(return_img=True)
 
+    def _particles(self, frame: dict[str, np.ndarray], points: np.ndarray, values: np.ndarray):
+        """Spheres (point sprites) carrying ``values``, and how to draw them."""
+        cloud = self.pv.PolyData(points)
+        cloud["value"] = values
+        look = {"render_points_as_spheres": True, "point_size": max(2.0, self.options.point_size or
+                self._point_size(points))}  # fmt: skip
+        if len(points) > SPLAT_ABOVE:
+            look.update(style="points_gaussian", emissive=False)
+        return cloud, look
+
+    def _surface(self, frame: dict[str, np.ndarray], points: np.ndarray, values: np.ndarray):
+        """The fluid's surface with ``values`` at its vertices, shaded smoothly by its normals."""
+        mesh = stored_surface(frame, self.options.color, self.scene)
+        if mesh is None:
+            particles = self.scene.particles
+            options = surface_options(self.scene)
+            mesh = reconstruct(points, particles.spacing, particles.support_radius, options, {"value": values})
+        faces = np.hstack([np.full((len(mesh.triangles), 1), 3, dtype=np.int32), mesh.triangles]).ravel()
+        surface = self.pv.PolyData(mesh.points, faces)
+        surface["value"] = mesh.data["value"]
+        surface.point_data["Normals"] = mesh.normals
+        surface.point_data.active_normals_name = "Normals"
+        return surface, {"smooth_shading": True, "specular": 0.4, "specular_power": 40.0}
+
     def _point_size(self, points: np.ndarray) -> float:
         """Sprite size (pixels) of a particle of diameter Δx seen from the camera, roughly."""
         width, height = self.options.size
@@ -184,6 +207,15 @@ class Renderer:
 
     def close(self) -> None:
         self.plotter.close()
+
+
+def stored_surface(frame: dict[str, np.ndarray], color: str, scene: Scene) -> SurfaceMesh | None:
+    """The surface the writer reconstructed with the frame, if its vertex colours are the ones
+    ``color`` asks for (the scene's own colouring); else None, and the renderer reconstructs it."""
+    if "surface_color" not in frame or scene.color is None or color != scene.color.space:
+        return None
+    data = {"value": frame["surface_color"]}
+    return SurfaceMesh(frame["surface_points"], frame["surface_triangles"], frame["surface_normals"], data)
 
 
 class RenderSink:

@@ -16,7 +16,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 import warpsph
 from warpsph import checkpoint
 from warpsph.atomic import atomic_write_bytes, atomic_write_json
-from warpsph.color import color_centre, position_color_kernel, velocity_color_kernel
+from warpsph.color import color_centre, color_scale, position_color_kernel, velocity_color_kernel
 from warpsph.config import Scene, frame_count
 from warpsph.core.boundaries import periods
 from warpsph.core.driver import Simulation
@@ -109,10 +109,10 @@ def particle_colors(solver: Simulation, scene: Scene) -> np.ndarray:
     color = scene.color
     rgb = wp.empty(solver.count, dtype=wp.vec3, device=solver.device)
     if color.space == "velocity":
-        wp.launch(velocity_color_kernel, solver.count, inputs=(solver.state.v, color.scale, color.exponent, rgb))
+        wp.launch(velocity_color_kernel, solver.count, inputs=(solver.state.v, color_scale(scene), color.exponent, rgb))
     else:
         centre = color_centre(scene, solver.field("position"))
-        inputs = (solver.state.x, wp.vec3(*centre), color.scale, color.exponent, rgb)
+        inputs = (solver.state.x, wp.vec3(*centre), color_scale(scene), color.exponent, rgb)
         wp.launch(position_color_kernel, solver.count, inputs=inputs)
     return rgb.numpy()
 

@@ -55,16 +55,26 @@ def read_run_frames(run_dir: Path, exclude: str | None = None) -> list[dict[str,
     return [load() for load in run_frames(run_dir, exclude)]
 
 
-def export_run(run_dir: Path, to: str) -> int:
-    """Write a finished run's frames as ``to`` (usd or vtu) beside them; returns the frame count."""
+def export_run(run_dir: Path, to: str | None, surface: bool = False) -> int:
+    """Write a finished run's frames as ``to`` (usd or vtu) beside them; returns the frame count.
+    With ``surface``, each frame's surface is reconstructed (``output.surface``, else the defaults)
+    and written too, as ``to`` or else as every format among usd and vtu that the run stored; the
+    particles are then read from the cheapest store (the USD stage itself, if it is the only one:
+    each of its frame layers is read before it is replaced)."""
+    from warpsph.config import Surface
     from warpsph.io.sinks import make_sinks
+    from warpsph.surface import with_surface
 
     scene = run_scene_file(run_dir)
-    scene = scene.model_copy(update={"output": scene.output.model_copy(update={"formats": (to,)})})
-    frames = run_frames(run_dir, exclude=to)
+    formats = (to,) if to else tuple(f for f in ("usd", "vtu") if f in stored_formats(run_dir))
+    if not formats:
+        raise ConfigError(f"{run_dir}: --surface without --to: the run stored neither usd nor vtu; pass --to")
+    update = {"formats": formats, "surface": (scene.output.surface or Surface()) if surface else None}
+    scene = scene.model_copy(update={"output": scene.output.model_copy(update=update)})
+    frames = run_frames(run_dir, exclude=None if surface else to)
     sinks = make_sinks(scene, run_dir)
     for index, load in enumerate(frames):
-        frame = load()
+        frame = with_surface(scene, load()) if surface else load()
         for sink in sinks:
             sink.write(index, float(frame["time"]), frame)
     for sink in sinks:

@@ -33,6 +33,8 @@ def preload(scene: Scene) -> None:
     """Import the libraries the scene's sinks will need (pxr, meshio, pyvista take seconds)."""
     for name in (*scene.output.formats, *(["render"] if scene.output.render is not None else [])):
         importlib.import_module(MODULES[name])
+    if scene.output.surface is not None:
+        importlib.import_module("pysplashsurf")
 
 
 def make_sinks(scene: Scene, out_dir: Path, done: list[tuple[int, float]] = ()) -> list[Sink]:
@@ -46,9 +48,11 @@ def make_sinks(scene: Scene, out_dir: Path, done: list[tuple[int, float]] = ()) 
             usd = scene.output.usd
             sinks.append(UsdSink(out_dir, scene, points=usd.geometry == "points", ascii=usd.ascii))
         elif fmt == "vtu":
-            from warpsph.io.vtk import VtuSink
+            from warpsph.io.vtk import SurfaceVtuSink, VtuSink
 
             sinks.append(VtuSink(out_dir, scene))
+            if scene.output.surface is not None:
+                sinks.append(SurfaceVtuSink(out_dir, scene))
         else:
             from warpsph.io.frames import NpzSink
 

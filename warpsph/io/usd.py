@@ -6,6 +6,11 @@ primvars); the run's stage ``fluid.usdc`` joins them with USD value clips. After
 frame layer is written and then the stage is rewritten (both atomically), so the stage is never
 rewritten with the particle data of all frames, and a run killed at any moment leaves a stage that
 opens with every finished frame. Time code = frame index, ``timeCodesPerSecond`` = the scene's fps.
+
+With ``output.surface`` the fluid's reconstructed surface is the ``UsdGeom.Mesh`` ``/World/Surface``
+beside the particles: points, face vertex counts and indices, vertex normals, extent and a per-vertex
+``primvars:displayColor``, all time-sampled, from a second clip set whose layers are
+``usd/surface_NNNNN.usdc`` (its topology changes every frame, so it is written whole each frame).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from warpsph.config import Scene
 from warpsph.shapes import ContainerGeometry
 
 PARTICLES = "/World/Fluid"
+SURFACE = "/World/Surface"
 CONTAINER = "/World/Container"
 SCALAR_PRIMVARS = ("density", "pressure", "speed")
 TIME_ATTR = "warpsph:time"  # simulated time of the frame (s), time-sampled
@@ -52,6 +58,7 @@ class UsdSink:
         self.clip_dir = run_dir / "usd"
         self.clip_dir.mkdir(parents=True, exist_ok=True)
         self.scalars = [f for f in SCALAR_PRIMVARS if f in scene.output.fields]
+        self.surface = scene.output.surface is not None
         self.frames: list[int] = []
         self._layer = None
         self.schema = UsdGeom.Points if points else UsdGeom.PointInstancer
@@ -81,6 +88,34 @@ class UsdSink:
             types[f"primvars:{name}"] = Sdf.ValueTypeNames.FloatArray
         return types
 
+    def _surface_types(self):
+        types = {
+            "points": Sdf.ValueTypeNames.Point3fArray,
+            "faceVertexCounts": Sdf.ValueTypeNames.IntArray,
+            "faceVertexIndices": Sdf.ValueTypeNames.IntArray,
+            "normals": Sdf.ValueTypeNames.Normal3fArray,
+            "extent": Sdf.ValueTypeNames.Float3Array,
+        }
+        if "color" in self.scene.output.fields:
+            types["primvars:displayColor"] = Sdf.ValueTypeNames.Color3fArray
+        return types
+
+    def _surface_values(self, fields: dict[str, np.ndarray]) -> dict:
+        points, triangles = fields["surface_points"], fields["surface_triangles"]
+        lo, hi = (points.min(axis=0), points.max(axis=0)) if len(points) else (np.zeros(3), np.zeros(3))
+        values = {
+            "points": Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(points, dtype=np.float32)),
+            "faceVertexCounts": Vt.IntArray.FromNumpy(np.full(len(triangles), 3, dtype=np.int32)),
+            "faceVertexIndices": Vt.IntArray.FromNumpy(np.ascontiguousarray(triangles, dtype=np.int32).ravel()),
+            "normals": Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(fields["surface_normals"], dtype=np.float32)),
+            "extent": Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]),
+        }
+        if "primvars:displayColor" in self._surface_types():
+            values["primvars:displayColor"] = Vt.Vec3fArray.FromNumpy(
+                np.ascontiguousarray(fields["surface_color"], dtype=np.float32)
+            )
+        return values
+
     def _values(self, fields: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         n = len(fields["position"])
         values = {
@@ -106,6 +141,13 @@ class UsdSink:
             prim.CreateAttribute(name, types[name]).Set(_vt(value), index)
         prim.CreateAttribute(TIME_ATTR, types[TIME_ATTR]).Set(float(time), index)
         export_layer(clip.GetRootLayer(), self.clip_dir / f"frame_{index:05d}.usdc")
+        if self.surface:
+            clip = Usd.Stage.CreateInMemory()
+            prim = clip.OverridePrim(SURFACE)
+            types = self._surface_types()
+            for name, value in self._surface_values(fields).items():
+                prim.CreateAttribute(name, types[name]).Set(value, index)
+            export_layer(clip.GetRootLayer(), self.clip_dir / f"surface_{index:05d}.usdc")
         self.frames.append(index)
         self._write_stage()
 
@@ -119,6 +161,12 @@ class UsdSink:
         for name, kind in self._attribute_types().items():
             prim.CreateAttribute(name, kind)
         export_layer(manifest.GetRootLayer(), self.clip_dir / "manifest.usda")
+        if self.surface:
+            manifest = Usd.Stage.CreateInMemory()
+            prim = manifest.OverridePrim(SURFACE)
+            for name, kind in self._surface_types().items():
+                prim.CreateAttribute(name, kind)
+            export_layer(manifest.GetRootLayer(), self.clip_dir / "surface_manifest.usda")
 
     def _write_stage(self) -> None:
         """Rewrite the small root layer: the frames so far, joined as value clips."""
@@ -128,15 +176,21 @@ class UsdSink:
         layer.startTimeCode = float(self.frames[0])
         layer.endTimeCode = float(self.frames[-1])
         # Authored with Sdf on a layer no stage is using, so nothing recomposes or opens clips here.
-        clips = {
-            "primPath": PARTICLES,
-            "assetPaths": Sdf.AssetPathArray([Sdf.AssetPath(f"./usd/frame_{i:05d}.usdc") for i in self.frames]),
+        layer.GetPrimAtPath(PARTICLES).SetInfo("clips", {"default": self._clips(PARTICLES, "frame")})
+        if self.surface:
+            layer.GetPrimAtPath(SURFACE).SetInfo("clips", {"default": self._clips(SURFACE, "surface")})
+        export_layer(layer, self.path)
+
+    def _clips(self, prim_path: str, stem: str) -> dict:
+        """Value clips of the frames so far: layer ``usd/<stem>_NNNNN.usdc`` holds time code NNNNN."""
+        manifest = "manifest" if prim_path == PARTICLES else "surface_manifest"
+        return {
+            "primPath": prim_path,
+            "assetPaths": Sdf.AssetPathArray([Sdf.AssetPath(f"./usd/{stem}_{i:05d}.usdc") for i in self.frames]),
             "active": Vt.Vec2dArray([Gf.Vec2d(i, k) for k, i in enumerate(self.frames)]),
             "times": Vt.Vec2dArray([Gf.Vec2d(i, i) for i in self.frames]),
-            "manifestAssetPath": Sdf.AssetPath("./usd/manifest.usda"),
+            "manifestAssetPath": Sdf.AssetPath(f"./usd/{manifest}.usda"),
         }
-        layer.GetPrimAtPath(PARTICLES).SetInfo("clips", {"default": clips})
-        export_layer(layer, self.path)
 
     def _base_layer(self):
         """The stage without its clips: metadata, the instancer and its prototype, the container."""
@@ -178,9 +232,24 @@ class UsdSink:
             mesh.CreateDisplayOpacityAttr([0.2])
         lo, hi = self._extent()
         UsdGeom.Boundable(prim).CreateExtentAttr([Gf.Vec3f(*lo), Gf.Vec3f(*hi)])
+        if self.surface:
+            self._define_surface(stage)
         layer = Sdf.Layer.CreateAnonymous(self.path.suffix)
         layer.TransferContent(stage.GetRootLayer())  # a copy that no stage composes
         return layer
+
+    def _define_surface(self, stage) -> None:
+        """The surface mesh without samples: a polygon mesh (no subdivision, so its normals are
+        used as given), its per-vertex colour and normals declared for the clips to fill."""
+        mesh = UsdGeom.Mesh.Define(stage, SURFACE)
+        mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+        mesh.CreateOrientationAttr(UsdGeom.Tokens.rightHanded)
+        for name, kind in self._surface_types().items():
+            if name.startswith("primvars:"):
+                UsdGeom.PrimvarsAPI(mesh.GetPrim()).CreatePrimvar(name[9:], kind, UsdGeom.Tokens.vertex)
+            else:
+                mesh.GetPrim().CreateAttribute(name, kind)
+        mesh.SetNormalsInterpolation(UsdGeom.Tokens.vertex)
 
     def _extent(self):
         """Bounds (m) that hold the fluid for the whole run: the container, else where it starts ± 1 m."""

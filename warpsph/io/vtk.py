@@ -3,7 +3,9 @@
 Frames are written by meshio (binary, zlib-compressed unless ``output.vtu.compression`` is none,
 one vertex cell per particle) to a temporary name and renamed into place; ``fluid.pvd`` lists every
 finished frame with its real simulated time and is itself rewritten atomically after each frame.
-The container is ``container.vtu`` beside it.
+The container is ``container.vtu`` beside it. With ``output.surface``, the reconstructed surface
+of each frame is ``surface/frame_NNNNN.vtu`` (triangles, point data ``color`` and ``Normals``),
+listed by ``surface.pvd`` in the same way.
 """
 
 from __future__ import annotations
@@ -50,23 +52,25 @@ class VtuSink:
     by a few threads at once; ``fluid.pvd`` always lists the frames finished so far, in time order.
     """
 
+    folder, collection = "vtu", "fluid.pvd"
+
     def __init__(self, run_dir: Path, scene: Scene, workers: int | None = None):
         self.run_dir = run_dir
         self.scene = scene
-        (run_dir / "vtu").mkdir(parents=True, exist_ok=True)
+        (run_dir / self.folder).mkdir(parents=True, exist_ok=True)
         workers = workers or max(1, min(4, (os.cpu_count() or 2) - 1))
         self._pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="warpsph-vtu")
         self._slots = threading.BoundedSemaphore(2 * workers)  # frames in flight: bounded memory
         self._futures: list[Future] = []
         self._finished: dict[int, tuple[float, str]] = {}
         self._lock = threading.Lock()
-        if scene.container is not None:
+        if scene.container is not None and self.folder == "vtu":
             vertices, triangles = ContainerGeometry(scene.container).surface()
             _write_vtu(run_dir / "container.vtu", vertices, [("triangle", triangles)], {})
 
     def resume(self, done: list[tuple[int, float]]) -> None:
         """Continue a run whose frames ``done`` (index, time s) are on disk: the PVD keeps them."""
-        self._finished = {i: (float(t), f"vtu/frame_{i:05d}.vtu") for i, t in done}
+        self._finished = {i: (float(t), f"{self.folder}/frame_{i:05d}.vtu") for i, t in done}
 
     def write(self, index: int, time: float, fields: dict[str, np.ndarray]) -> None:
         self._raise_failed()
@@ -75,20 +79,23 @@ class VtuSink:
         future.add_done_callback(lambda _: self._slots.release())
         self._futures.append(future)
 
-    def _write_frame(self, index: int, time: float, fields: dict[str, np.ndarray]) -> None:
+    def _mesh(self, fields: dict[str, np.ndarray]) -> tuple[np.ndarray, list, dict[str, np.ndarray]]:
+        """Points, cells and point data of a frame: one vertex cell per particle."""
         x = np.asarray(fields["position"], dtype=np.float32)
         n = len(x)
         # 32-bit ids and connectivity: zlib spends more time on 64-bit integer ramps than on the floats
         data = {"id": np.asarray(fields["id"], dtype=np.int32) if "id" in fields else np.arange(n, dtype=np.int32)}
         for name in self.scene.output.fields:
             data[name] = np.asarray(fields[name], dtype=np.float32)
-        name = f"vtu/frame_{index:05d}.vtu"
-        cells = [("vertex", np.arange(n, dtype=np.int32).reshape(-1, 1))]
-        _write_vtu(self.run_dir / name, x, cells, data, self.scene.output.vtu.compression)
+        return x, [("vertex", np.arange(n, dtype=np.int32).reshape(-1, 1))], data
+
+    def _write_frame(self, index: int, time: float, fields: dict[str, np.ndarray]) -> None:
+        name = f"{self.folder}/frame_{index:05d}.vtu"
+        _write_vtu(self.run_dir / name, *self._mesh(fields), self.scene.output.vtu.compression)
         with self._lock:
             self._finished[index] = (float(time), name)
             entries = [self._finished[i] for i in sorted(self._finished)]
-            atomic_write_bytes(self.run_dir / "fluid.pvd", pvd_text(entries).encode())
+            atomic_write_bytes(self.run_dir / self.collection, pvd_text(entries).encode())
 
     def flush(self) -> None:
         """Wait until every frame given so far is written (and listed in the PVD)."""
@@ -108,6 +115,19 @@ class VtuSink:
                 future.result()
         finally:
             self._pool.shutdown(wait=True)
+
+
+class SurfaceVtuSink(VtuSink):
+    """Writes each frame's reconstructed surface into ``surface/`` and ``surface.pvd``."""
+
+    folder, collection = "surface", "surface.pvd"
+
+    def _mesh(self, fields: dict[str, np.ndarray]) -> tuple[np.ndarray, list, dict[str, np.ndarray]]:
+        """Points, triangles and point data (``Normals``, ``color``) of a frame's surface."""
+        data = {"Normals": fields["surface_normals"]}
+        if "surface_color" in fields:
+            data["color"] = fields["surface_color"]
+        return fields["surface_points"], [("triangle", fields["surface_triangles"])], data
 
 
 VTK_TYPES = {"Float32": np.float32, "Float64": np.float64, "Int32": np.int32, "Int64": np.int64}

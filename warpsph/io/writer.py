@@ -3,7 +3,8 @@
 caller's main module, so scripts need no ``__main__`` guard, and daemonic workers such as dask's
 may start it): the simulation thread launches thousands of Warp kernels per frame and each launch
 needs the GIL, which base64 encoding, XML and USD's Python bindings would otherwise hold. Inside
-that process each sink writes on its own thread, in frame order. Memory stays bounded: frames wait
+that process each frame's surface is reconstructed once (``output.surface``) and handed to every
+sink with the particles, and each sink writes on its own thread, in frame order. Memory stays bounded: frames wait
 for the writer process up to a byte budget (``BUFFER_BYTES``, enough to cover the process's start
 and a slow frame) and every queue inside it is bounded, so a writer that falls behind for longer
 makes the simulation wait.
@@ -30,6 +31,7 @@ from warpsph.checkpoint import write_checkpoint
 from warpsph.config import Scene, scene_from_dict
 from warpsph.errors import ConfigError, OutputError
 from warpsph.io.sinks import Sink, make_sinks, preload, wants_sinks
+from warpsph.surface import wants_surface, with_surface
 
 
 class Barrier:
@@ -161,7 +163,7 @@ def serve(frames_fd: int, status_fd: int) -> None:
             fields = {
                 name: np.frombuffer(frames.recv_bytes(), dtype=dtype).reshape(shape) for name, dtype, shape in layout
             }
-            threads.submit(index, time_s, fields)
+            threads.submit(index, time_s, with_surface(scene, fields) if wants_surface(scene) else fields)
         threads.close()
         with contextlib.suppress(OSError):  # the simulating process may be gone (Ctrl-C): no one to tell
             status.send(("closed", threads.seconds))
