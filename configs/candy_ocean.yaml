@@ -31,7 +31,8 @@ time:
   end_time: 1.6
   fps: 30
   cfl: 0.4
-color: {space: velocity, scale: 2.0, exponent: 2.0}
+color: {space: velocity, scale: 0.25, exponent: 2.0}   # m/s: the pool keeps its colours while it moves
 output:
   fields: [velocity, color]
-  render: {size: [1280, 720], color: velocity}
+  surface: {cell_size: 0.5, iso_level: 0.6, smoothing_iterations: 10}   # splashsurf, per frame
+  render: {size: [1280, 720], color: velocity, style: surface}
