@@ -223,3 +223,12 @@ def test_bad_surface_settings_are_one_line(key, value, says):
     with pytest.raises(ConfigError, match="^<scene>: " + says.replace(".", r"\.")) as error:
         scene_from_dict(data)
     assert "\n" not in str(error.value)
+
+
+def test_render_command_draws_a_stored_run_as_a_surface_in_a_scalar_colour(run):
+    before = iio.imread(run / "png" / "frame_00002.png")
+    assert main(["render", str(run), "--style", "surface", "--color", "speed", "--frames", "2:3", "--quiet"]) == 0
+    after = iio.imread(run / "png" / "frame_00002.png")
+    assert after.shape == before.shape and not np.array_equal(after, before)  # viridis, not cyan
+    hsv = np.array([colorsys.rgb_to_hsv(*p) for p in after.reshape(-1, 3).astype(float) / 255])
+    assert np.mean(np.abs(hsv[hsv[:, 1] > 0.5][:, 0] - 0.5) < 0.03) < 0.9  # the cyan frame has > 0.95

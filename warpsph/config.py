@@ -339,8 +339,8 @@ class Surface(_Model):
     cell_size: Annotated[float, Field(gt=0.05, le=2.0)] = 0.5
     """Marching-cubes cell edge as a fraction of the particle spacing."""
     iso_level: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.6
-    """Level of the colour field (1 = inside a full kernel of particles) where the surface lies;
-    0.6 keeps a sphere's and a block's volume within 1.5 % (tests/test_surface.py)."""
+    """Level of the colour field (1 = inside a full kernel of particles) where the surface lies; at
+    0.6 a sphere of particles keeps its volume within 0.3 %, a block within 2.3 % (tests/test_surface.py)."""
     smoothing_iterations: Annotated[int, Field(ge=0, le=200)] = 10
     """Weighted Laplacian smoothing passes over the vertices (0 = the raw marching-cubes mesh)."""
 

@@ -23,6 +23,9 @@ WALL_BYTES = 64
 HOST_BYTES = 160  # float64 positions, velocities, densities and pressures, and the container test
 FIELD_BYTES = {"velocity": 12, "density": 4, "pressure": 4, "speed": 4, "color": 12}
 FRAME_OVERHEAD = 16  # position (float32 × 3) and id per particle
+# A surface mesh per particle, bounded from above: a cube of 1e4 particles gives 1.5 vertices and 3
+# triangles per particle (fewer as it grows), 36 B per vertex (point, normal, colour) + 12 per triangle
+SURFACE_BYTES = 100
 
 
 @dataclass(frozen=True)
@@ -83,7 +86,8 @@ def frame_bytes(scene: Scene, particles: int) -> float:
     out = scene.output
     per_particle = FRAME_OVERHEAD + sum(FIELD_BYTES[f] for f in out.fields)
     png = out.render.size[0] * out.render.size[1] if out.render is not None else 0
-    return len(out.formats) * particles * per_particle + png
+    surfaces = len({"usd", "vtu"} & set(out.formats)) if out.surface is not None else 0
+    return (len(out.formats) * per_particle + surfaces * SURFACE_BYTES) * particles + png
 
 
 def check_disk(scene: Scene, out_dir: Path, particles: int, warn_only: bool = False) -> str | None:
