@@ -149,6 +149,7 @@ def serve(frames_fd: int, status_fd: int) -> None:
         except EOFError:  # abandoned before anything was written
             return
         threads = SinkThreads(make_sinks(scene, Path(out_dir), done))
+        surface_s = 0.0  # wall time of the surface reconstructions, before the sinks' threads
         while True:
             try:
                 message = frames.recv()
@@ -163,10 +164,15 @@ def serve(frames_fd: int, status_fd: int) -> None:
             fields = {
                 name: np.frombuffer(frames.recv_bytes(), dtype=dtype).reshape(shape) for name, dtype, shape in layout
             }
-            threads.submit(index, time_s, with_surface(scene, fields) if wants_surface(scene) else fields)
+            if wants_surface(scene):
+                start = time.perf_counter()
+                fields = with_surface(scene, fields)
+                surface_s += time.perf_counter() - start
+            threads.submit(index, time_s, fields)
         threads.close()
+        seconds = {**threads.seconds, **({"surface": surface_s} if wants_surface(scene) else {})}
         with contextlib.suppress(OSError):  # the simulating process may be gone (Ctrl-C): no one to tell
-            status.send(("closed", threads.seconds))
+            status.send(("closed", seconds))
     except BaseException as exc:
         with contextlib.suppress(OSError):
             status.send(("error", *_describe(exc)))
