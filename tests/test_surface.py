@@ -232,3 +232,19 @@ def test_render_command_draws_a_stored_run_as_a_surface_in_a_scalar_colour(run):
     assert after.shape == before.shape and not np.array_equal(after, before)  # viridis, not cyan
     hsv = np.array([colorsys.rgb_to_hsv(*p) for p in after.reshape(-1, 3).astype(float) / 255])
     assert np.mean(np.abs(hsv[hsv[:, 1] > 0.5][:, 0] - 0.5) < 0.03) < 0.9  # the cyan frame has > 0.95
+
+
+def test_frames_before_an_emitter_starts_have_empty_surfaces(tmp_path):
+    data = block_scene(render={"size": [64, 48], "style": "surface"})
+    del data["fluid_blocks"]
+    nozzle = {"position": [0, 0.2, 0], "flow_rate": 1e-4, "speed": 1.0, "start_time": 0.02, "end_time": 0.05}
+    data["emitters"] = [nozzle]
+    data["time"] = {"end_time": 0.04, "fps": 100}
+    run_scene(scene_from_dict(data), tmp_path, progress=False)
+    from pxr import Usd
+
+    stage = Usd.Stage.Open(str(tmp_path / "fluid.usdc"))
+    points = stage.GetPrimAtPath("/World/Surface").GetAttribute("points")
+    sizes = [len(points.Get(code)) for code in points.GetTimeSamples()]
+    assert sizes[:3] == [0, 0, 0] and min(sizes[3:]) > 0
+    assert len(list((tmp_path / "png").glob("frame_*.png"))) == 5

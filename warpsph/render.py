@@ -144,9 +144,8 @@ class Renderer:
             self.plotter.remove_actor(self._actor)
             for title in list(self.plotter.scalar_bars.keys()):
                 self.plotter.remove_scalar_bar(title)
-        if len(points) == 0:  # before an emitter starts: only the container
-            self._actor = None
-        else:
+        self._actor = None
+        if len(points):  # before an emitter starts: only the container
             scalar = opts.color in SCALAR_MAPS
             values = scalar_values(frame, opts.color) if scalar else paper_colors(frame, opts.color, self.scene)
             if scalar and self._clim is None:  # one range for the whole movie, so colours do not flicker
@@ -157,9 +156,11 @@ class Renderer:
                 look.update(scalars="value", cmap=SCALAR_MAPS[opts.color], clim=self._clim,
                             scalar_bar_args={"title": opts.color, "color": "white"})  # fmt: skip
             else:
-                geometry["value"] = (np.clip(geometry["value"], 0, 1) * 255).astype(np.uint8)
                 look.update(scalars="value", rgb=True)
-            self._actor = self.plotter.add_mesh(geometry, **look)
+            if geometry.n_points:  # a surface can be empty (pyvista refuses to draw that)
+                if not scalar:
+                    geometry["value"] = (np.clip(geometry["value"], 0, 1) * 255).astype(np.uint8)
+                self._actor = self.plotter.add_mesh(geometry, **look)
         if not self._camera_set:
             cam = opts.camera
             if cam is None:
@@ -176,8 +177,8 @@ class Renderer:
         """Spheres (point sprites) carrying ``values``, and how to draw them."""
         cloud = self.pv.PolyData(points)
         cloud["value"] = values
-        look = {"render_points_as_spheres": True, "point_size": max(2.0, self.options.point_size or
-                self._point_size(points))}  # fmt: skip
+        size = max(2.0, self.options.point_size or self._point_size(points))
+        look = {"render_points_as_spheres": True, "point_size": size}
         if len(points) > SPLAT_ABOVE:
             look.update(style="points_gaussian", emissive=False)
         return cloud, look
@@ -189,6 +190,8 @@ class Renderer:
             particles = self.scene.particles
             options = surface_options(self.scene)
             mesh = reconstruct(points, particles.spacing, particles.support_radius, options, {"value": values})
+        if len(mesh.points) == 0:
+            return self.pv.PolyData(), {}
         faces = np.hstack([np.full((len(mesh.triangles), 1), 3, dtype=np.int32), mesh.triangles]).ravel()
         surface = self.pv.PolyData(mesh.points, faces)
         surface["value"] = mesh.data["value"]
