@@ -6,6 +6,7 @@ hydrostatic pressure), run to ``--end-time``
 in frames of 1/60 s after a first frame that compiles the kernels and captures the graphs:
 
     python pipelines/bench_dam_break.py --device cuda:0 --resolution 100 --depth 50
+    python pipelines/bench_dam_break.py --solvers dfsph --set physics.dfsph.warm_start=1.0
 """
 
 from __future__ import annotations
@@ -45,10 +46,14 @@ def main() -> None:
     parser.add_argument("--depth", type=int, default=50, help="slab depth in spacings")
     parser.add_argument("--end-time", type=float, default=0.1, help="simulated seconds (s)")
     parser.add_argument("--solvers", nargs="+", default=["wcsph", "dfsph"])
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="scene override for every solver's run, e.g. physics.dfsph.warm_start=1.0")  # fmt: skip
     args = parser.parse_args()
     wp.config.log_level = 30
     for solver_name in args.solvers:
-        scene = load_scene("configs/dam_break.yaml", scene_overrides(args.resolution, args.depth, solver_name))
+        scene = load_scene(
+            "configs/dam_break.yaml", [*scene_overrides(args.resolution, args.depth, solver_name), *args.set]
+        )
         sim = build_solver(scene, args.device)
         sim.advance_to(1.0 / FPS)  # compiles the kernels and captures the graphs
         wp.synchronize_device(sim.device)
