@@ -5,10 +5,12 @@ A cube of fluid (``side``³ particles of spacing 1 cm, jittered by 10 % of it, c
 twice as wide: the reconstruction of its surface with the default ``output.surface`` (cell 0.5 Δx,
 10 smoothing passes, colours interpolated), and, up to ``--simulate-up-to`` particles, one output
 frame (1/30 s) of the WCSPH dam break it starts, timed after a first frame (compilation, lists).
-Reported: device, particles, vertices and triangles of the mesh, s per reconstruction, s per
-simulated frame and the ratio.
+The simulation runs on ``--device`` (a GPU: the share a GPU run's writer spends on surfaces),
+the reconstruction always on the CPU (splashsurf). Reported: the devices, particles, vertices and
+triangles of the mesh, s per reconstruction, s per simulated frame and the ratio.
 
     python pipelines/bench_surface.py --sizes 10000 100000 1000000 --simulate-up-to 100000
+    python pipelines/bench_surface.py --device cuda:0 --sizes 100000 1000000 --simulate-up-to 1000000
 """
 
 from __future__ import annotations
@@ -52,14 +54,17 @@ def main() -> None:
     parser.add_argument("--simulate-up-to", type=int, default=100_000, help="simulate a frame up to this many")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", default="outputs/bench")
+    parser.add_argument("--device", default="cpu", help="Warp device of the simulation")
     args = parser.parse_args()
     wp.config.log_level = 30
     wp.config.quiet = True
-    device = f"{platform.processor() or platform.machine()} CPU, {os.cpu_count()} cores"
+    cpu = f"{platform.processor() or platform.machine()} CPU, {os.cpu_count()} cores"
+    simulator = wp.get_device(args.device)
+    device = cpu if simulator.is_cpu else f"{simulator.name} (surfaces: {cpu})"
     rows = []
     for n in args.sizes:
         scene = dam_scene(round(n ** (1 / 3)))
-        solver = build_solver(scene, "cpu")
+        solver = build_solver(scene, args.device)
         frame = frame_fields(solver, scene)
         with_surface(scene, frame)  # warm-up: the thread pool, page faults
         start = time.perf_counter()
@@ -78,6 +83,7 @@ def main() -> None:
             solver.advance_to(1 / 30)
             steps, start = solver.steps, time.perf_counter()
             solver.advance_to(2 / 30)
+            wp.synchronize_device(solver.device)
             row["simulate_frame_s"] = time.perf_counter() - start
             row["substeps_per_frame"] = solver.steps - steps
         rows.append(row)
