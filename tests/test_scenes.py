@@ -1,5 +1,6 @@
 """Containers of any shape hold their fluid; emitters pour what they promise; the gallery runs."""
 
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -8,7 +9,8 @@ import numpy as np
 import pytest
 
 from warpsph.cli import main
-from warpsph.config import load_scene, scene_from_dict
+from warpsph.config import Emitter, load_scene, scene_from_dict
+from warpsph.core.emitters import EmitterSchedule
 from warpsph.io.export import read_run_frames
 from warpsph.run import build_solver, run_scene
 from warpsph.shapes import ContainerGeometry
@@ -83,6 +85,33 @@ def test_emitted_volume_matches_flow_rate_times_time():
         assert abs(solver.emitted * 0.002**3 / expected - 1.0) < 0.02, t
     assert solver.count == solver.emitted <= solver.capacity
     assert len(set(solver.field("id").tolist())) == solver.count  # every emitted particle has its own id
+
+
+@pytest.mark.parametrize("spacing", [0.005, 0.004, 0.0035, 0.003, 0.0025, 0.002, 0.001])
+def test_nozzle_layers_are_at_least_a_spacing_apart_and_carry_the_flow_rate(spacing):
+    """A layer of n points leaves every n Δx³/Q s, so at speed v it is n Δx² v/Q spacings behind the
+    last; under one spacing, the layers overlap and the pressure blows the jet apart."""
+    emitter = Emitter(position=(0, 0, 0), direction=(0, -1, 0), flow_rate=1.5e-4, speed=1.2, end_time=1.0)
+    schedule = EmitterSchedule.from_emitter(emitter, spacing)
+    apart = emitter.speed * schedule.interval / spacing
+    assert 1.0 - 1e-9 <= apart < 1.6
+    assert len(schedule.layer) * spacing**3 / schedule.interval == pytest.approx(emitter.flow_rate)
+    radial = np.linalg.norm(schedule.layer - np.asarray(emitter.position), axis=1)
+    assert radial.max() < math.sqrt(emitter.flow_rate / (math.pi * emitter.speed)) + spacing
+
+
+def test_the_pour_at_a_finer_spacing_stays_in_its_bottle(tmp_path):
+    """At 3.5 mm the nozzle's 9 lattice points once brought each layer 0.88 Δx behind the last and
+    the jet burst: 37 of 612 particles out of the domain by 0.18 s."""
+    overrides = ["device=cpu", "particles.spacing=0.0035", "time.end_time=0.25", "output.render=null",
+                 "output.surface=null", "output.formats=[npz]"]  # fmt: skip
+    scene = load_scene(ROOT / "configs" / "candy_ocean.yaml", overrides)
+    assert run_scene(scene, tmp_path, progress=False)["status"] == "completed"  # raises if it diverged
+    geometry = ContainerGeometry(scene.container)
+    local = (read_run_frames(tmp_path)[-1]["position"] - geometry.translation) @ geometry.rotation
+    assert local[:, 1].min() > 0.0  # none through the bottom
+    body = local[:, 1] < scene.container.body_height
+    assert np.hypot(local[body, 0], local[body, 2]).max() < scene.container.body_radius  # nor the side
 
 
 def test_mesh_container_is_loaded_sampled_and_holds_its_fluid(tmp_path):

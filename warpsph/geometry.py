@@ -31,7 +31,12 @@ def sample_fluid_block(block: FluidBlock, spacing: float, rng: np.random.Generat
 
 
 def nozzle_layer(emitter: Emitter, spacing: float) -> np.ndarray:
-    """One layer of an emitter: lattice points of the nozzle disc (radius √(Q/(π v))), shape (n, 3)."""
+    """One layer of an emitter, shape (n, 3): the lattice points of the nozzle disc (radius
+    r = √(Q/(π v))) nearest its axis, whole rings of equal distance, until they cover the disc's
+    area (n Δx² ≥ π r²). Layers leave every n Δx³/Q seconds, so they are n Δx²/(π r²) ≥ 1 spacings
+    apart along the jet: a disc of fewer points would put each layer inside the last one's kernel
+    (at 3.5 mm, 9 points for the candy ocean's 10.2 Δx² bring layers 0.88 Δx apart, which the
+    Tait pressure blows apart sideways)."""
     radius = math.sqrt(emitter.flow_rate / (math.pi * emitter.speed))
     axis = np.asarray(emitter.direction, dtype=float)
     axis /= np.linalg.norm(axis)
@@ -39,10 +44,12 @@ def nozzle_layer(emitter: Emitter, spacing: float) -> np.ndarray:
     u = np.cross(axis, helper)
     u /= np.linalg.norm(u)
     w = np.cross(axis, u)
-    k = math.ceil(radius / spacing)
+    k = math.ceil(radius / spacing) + 1
     grid = (np.arange(-k, k + 1)) * spacing
     a, b = np.meshgrid(grid, grid, indexing="ij")
-    inside = a**2 + b**2 <= radius**2
-    if not inside.any():
-        inside[k, k] = True  # a nozzle narrower than one particle still emits one per layer
+    r2 = np.round((a**2 + b**2) / spacing**2, 6)  # squared distances in spacings², exact rings
+    rings, counts = np.unique(r2, return_counts=True)
+    needed = math.pi * radius**2 / spacing**2
+    outer = rings[min(int(np.searchsorted(np.cumsum(counts), needed - 1e-9)), len(rings) - 1)]
+    inside = r2 <= outer
     return np.asarray(emitter.position) + a[inside][:, None] * u + b[inside][:, None] * w
