@@ -22,8 +22,11 @@ emitters:
     start_time: 0.0
     end_time: 1.2
 physics:
+  # DFSPH: the pour simulates in 0.67× WCSPH's time here (39 s against 58 s on a 2-core CPU, 2,218
+  # steps against 27,201); configs/candy_ocean_mueller2003.yaml is the paper's own WCSPH
+  solver: dfsph
   rest_density: 1000.0
-  eos: {type: tait, speed_of_sound: 25.0, gamma: 7.0}
+  eos: {type: tait, speed_of_sound: 25.0, gamma: 7.0}   # WCSPH's, and the monitor's energy budget
   viscosity: 1.0e-3
   artificial_viscosity: 0.03
   gravity: [0.0, -9.81, 0.0]
