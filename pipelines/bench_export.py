@@ -13,12 +13,12 @@ fixed cost of a run, whatever its length), and the export share (wall_with − w
 from __future__ import annotations
 
 import argparse
-import json
 import tempfile
 from pathlib import Path
 
 import warp as wp
 
+from pipelines.report import write_report
 from warpsph.config import scene_from_dict
 from warpsph.run import run_scene
 
@@ -103,12 +103,7 @@ def main() -> None:
             f"| {', '.join(f'{k} {v:.3f}' for k, v in r['writer_s_per_frame'].items())} "
             f"| {r['drain_s']:.2f} | {r['bytes'] / 1e6:.1f} | {100 * r['export_share']:.1f} % |"
         )
-    text = "\n".join(lines)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "bench_export.json").write_text(json.dumps(rows, indent=2))
-    (out / "bench_export.md").write_text(text + "\n")
-    print(text)
+    write_report(args.out, "bench_export", rows, "\n".join(lines))
 
 
 if __name__ == "__main__":

@@ -11,7 +11,6 @@ render a frame and ms to encode it as PNG, after one warm-up frame.
 from __future__ import annotations
 
 import argparse
-import json
 import tempfile
 import time
 from pathlib import Path
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
+from pipelines.report import write_report
 from warpsph.cli import parse_size
 from warpsph.config import Render, scene_from_dict
 from warpsph.render import Renderer, check_backend, write_png
@@ -77,11 +77,7 @@ def main() -> None:
         "| --- | ---: | ---: | ---: |",
     ]
     lines += [f"| {r['gl_renderer']} | {r['particles']:,} | {r['render_ms']:.0f} | {r['png_ms']:.0f} |" for r in rows]
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "bench_render.json").write_text(json.dumps(rows, indent=2))
-    (out / "bench_render.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_report(args.out, "bench_render", rows, "\n".join(lines))
 
 
 if __name__ == "__main__":

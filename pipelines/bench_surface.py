@@ -16,14 +16,13 @@ triangles of the mesh, s per reconstruction, s per simulated frame and the ratio
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
-from pathlib import Path
 
 import warp as wp
 
+from pipelines.report import write_report
 from warpsph.config import scene_from_dict
 from warpsph.run import build_solver, frame_fields
 from warpsph.surface import with_surface
@@ -98,11 +97,7 @@ def main() -> None:
             f"| {r['device']} | {r['particles']:,} | {r['vertices']:,} / {r['triangles']:,} | {r['surface_s']:.3f} | "
             + (f"{sim:.2f} ({r['substeps_per_frame']} substeps) | {r['surface_s'] / sim:.1%} |" if sim else "— | — |")
         )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "bench_surface.json").write_text(json.dumps(rows, indent=2))
-    (out / "bench_surface.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_report(args.out, "bench_surface", rows, "\n".join(lines))
 
 
 if __name__ == "__main__":
