@@ -7,12 +7,14 @@ exit_code, criterion, steps, wall_time_s). A case whose overrides make an invali
 ``rejected`` before it runs, as ``warpsph run`` would reject it (exit code 2, nothing written).
 ``run_map`` runs the base scene over sound speed × fixed time step (as a multiple of the CFL limit
 λ Δx / c) with the Courant-number stop switched off, to find where the scheme itself fails, and
-writes ``stability_map.csv`` and ``stability_map.png`` with the Courant-number-1 line drawn.
+DFSPH over its fixed time step (a multiple of its flow limit λ Δx / √(2 g H)); it writes
+``stability_map.csv`` and ``stability_map.png`` with the Courant-number-1 line drawn.
 """
 
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 from pipelines.batch import execute
@@ -84,45 +86,61 @@ def run_suite(suite_path: Path, out_root: Path, workers: int = 2, dask: bool = F
 def run_map(
     suite_path: Path, out_root: Path, speeds: list[float], factors: list[float], workers: int = 2, dask: bool = False
 ) -> list[dict]:
-    """Stable or diverged over sound speed × (fixed Δt / CFL limit)."""
+    """Stable or diverged over sound speed × (fixed Δt / CFL limit) for WCSPH, and over (fixed Δt /
+    its flow CFL limit λ Δx / √(2 g H), H the column's height) for DFSPH, which has no sound speed."""
     suite = read_yaml(suite_path)
     base = suite_path.parent / suite["base"]
-    spacing = float(read_yaml(base)["particles"]["spacing"])
+    raw = read_yaml(base)
+    spacing = float(raw["particles"]["spacing"])
+    column = raw["fluid_blocks"][0]
+    flow_speed = math.sqrt(2.0 * 9.81 * (column["max"][1] - column["min"][1]))
     cfl = 0.4
-    grid = {f"c{c:g}_f{f:g}": {"speed_of_sound": c, "dt_factor": f, "dt": f * cfl * spacing / c}
+    grid = {f"c{c:g}_f{f:g}": {"solver": "wcsph", "speed_of_sound": c, "dt_factor": f, "dt": f * cfl * spacing / c}
             for c in speeds for f in factors}  # fmt: skip
+    grid |= {f"dfsph_f{f:g}": {"solver": "dfsph", "speed_of_sound": None, "dt_factor": f,
+                               "dt": f * cfl * spacing / flow_speed} for f in factors}  # fmt: skip
     cases = {
-        name: {"physics.eos.speed_of_sound": cell["speed_of_sound"], "time.dt": cell["dt"], "time.end_time": 0.05,
-               "monitor.max_courant": 1.0e9}  # the scheme's own limit is what the map looks for
+        name: {"physics.solver": cell["solver"], "time.dt": cell["dt"], "time.end_time": 0.05,
+               "monitor.max_courant": 1.0e9,  # the scheme's own limit is what the map looks for
+               **({"physics.eos.speed_of_sound": cell["speed_of_sound"]} if cell["speed_of_sound"] else {})}
         for name, cell in grid.items()
     }  # fmt: skip
     out = out_root / "stability_map"
     results = run_cases(base, cases, out, f"{suite_path} map", workers, dask)
     rows = [{**cell, **results[name]} for name, cell in grid.items()]
-    write_csv(out / "stability_map.csv", rows, ["speed_of_sound", "dt_factor", "dt", "outcome", "criterion", "steps"])
+    columns = ["solver", "speed_of_sound", "dt_factor", "dt", "outcome", "criterion", "steps"]
+    write_csv(out / "stability_map.csv", rows, columns)
     plot_map(out, rows, cfl)
     return rows
 
 
 def plot_map(out: Path, rows: list[dict], cfl: float) -> None:
+    """WCSPH over sound speed × Δt factor on the left, DFSPH over its Δt factor on the right."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    fig, (ax, side) = plt.subplots(1, 2, figsize=(7.5, 4.5), sharey=True, gridspec_kw={"width_ratios": [4, 1]})
     for r in rows:
         stable = r["outcome"] == "completes"
-        ax.scatter(r["speed_of_sound"], r["dt_factor"], marker="o" if stable else "x", s=80,
-                   c="tab:green" if stable else "tab:red")  # fmt: skip
+        style = {"marker": "o" if stable else "x", "s": 80, "c": "tab:green" if stable else "tab:red"}
+        if r["solver"] == "dfsph":
+            side.scatter(0.0, r["dt_factor"], **style)
+        else:
+            ax.scatter(r["speed_of_sound"], r["dt_factor"], **style)
     ax.axhline(1.0 / cfl, color="k", ls="--", label="Courant number 1 (Δt = Δx / c)")
-    ax.axhline(1.0, color="gray", ls=":", label=f"adaptive limit (λ = {cfl})")
+    for axis in (ax, side):
+        axis.axhline(1.0, color="gray", ls=":", label=f"adaptive limit (λ = {cfl})")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("speed of sound c (m/s)")
-    ax.set_ylabel("fixed Δt / (λ Δx / c)")
-    ax.set_title("stability map: o stable, x diverged")
+    ax.set_ylabel("fixed Δt / its adaptive limit")
+    ax.set_title("WCSPH: Δt / (λ Δx / c)")
+    side.set_title("DFSPH:\nΔt / (λ Δx / √(2gH))", fontsize=9)
+    side.set_xticks([])
     ax.legend(fontsize=8, loc="lower right")
+    fig.suptitle("stability map: o stable, x diverged")
     fig.tight_layout()
     fig.savefig(out / "stability_map.png", dpi=120)
     plt.close(fig)

@@ -118,7 +118,9 @@ def time_step_warnings(solver) -> list[str]:
     limit = float(out.numpy()[0])
     if fixed <= limit * (1.0 + 1e-5):  # float32 limit against a float64 setting
         return []
+    c = solver.limits.sound_speed
+    bound = f"c = {c:g} m/s" if c > 0.0 else "the flow's speed, the force limit and time.max_dt"
     return [
         f"time.dt = {fixed:g} s is {fixed / limit:.3g}× the stable limit {limit:.3g} s (CFL {solver.scene.time.cfl}, "
-        f"c = {solver.limits.sound_speed:g} m/s); the run may diverge: set time.dt ≤ {limit:.3g} or remove it"
+        f"{bound}); the run may diverge: set time.dt ≤ {limit:.3g} or remove it"
     ]

@@ -163,14 +163,14 @@ class Simulation:
         self.state.save()
         self.neighbors.clear_overflow()
         while True:
-            self._run(substeps)
+            ran = self._run(substeps)
             overflowed, stale = self.neighbors.flags()
             if not (overflowed or stale):
                 self._clean_chunks += 1
                 if self._clean_chunks >= 4 and self.cadence < MAX_CADENCE:
                     self.cadence, self._clean_chunks = 2 * self.cadence, 0
                 return
-            self.steps -= substeps
+            self.steps -= ran
             self.state.restore()
             for array, copy in zip(self._chunk_start, self._chunk_saved):
                 wp.copy(array, copy)
@@ -219,10 +219,11 @@ class Simulation:
         end = wp.array([frame_end], dtype=wp.float64, device=self.device)
         wp.copy(self.clock, end, dest_offset=2, count=1)
 
-    def _run(self, substeps: int) -> None:
-        """``substeps`` substeps toward clock[2]: as captured graphs on a GPU, else one by one. A
-        graph is captured for a given active count, so while an emitter keeps adding particles
-        (the count changed since the last chunk) a chunk is launched directly, not re-captured."""
+    def _run(self, substeps: int) -> int:
+        """``substeps`` substeps toward clock[2]: as captured graphs on a GPU, else one by one (on
+        the CPU, fewer when the frame's end comes first); returns how many ran. A graph is captured
+        for a given active count, so while an emitter keeps adding particles (the count changed
+        since the last chunk) a chunk is launched directly, not re-captured."""
         steady = self.state.count == self._last_count
         self._last_count = self.state.count
         with wp.ScopedDevice(self.device):
@@ -242,11 +243,11 @@ class Simulation:
                             print(f"warning: CUDA graph capture failed ({exc}); launching kernels one by one")
                             self.graphs = False
                             self.steps += substeps - left
-                            self._run(left)
-                            return
+                            return substeps - left + self._run(left)
                         wp.capture_launch(graph)
                         left -= size
         self.steps += substeps
+        return substeps
 
     def _frame_reached(self) -> bool:
         """Whether t has reached t_end (a host read: free on the CPU, a synchronisation on a GPU)."""
