@@ -6,10 +6,13 @@ S = min((|(x, y)|/scale)^e, 1) with e = 2 in the paper, value V = 1, then HSV â†
 standard sectors (Smith 1978; the paper's code swaps sectors 0, 2 and 4).
 """
 
+import functools
+
 import numpy as np
 import warp as wp
+from pydantic import TypeAdapter
 
-from warpsph.config import Color, Scene
+from warpsph.config import Color, Container, Scene
 from warpsph.kernels import PI
 from warpsph.shapes import ContainerGeometry
 
@@ -75,8 +78,7 @@ def color_scale(scene: Scene) -> float:
     if color.scale != "auto":
         return color.scale
     fluid = [np.asarray(b, dtype=float) for b in scene.fluid_extent()]
-    inside = scene.container is not None
-    box = [np.asarray(b, dtype=float) for b in ContainerGeometry(scene.container).bounds()] if inside else fluid
+    box = container_bounds(scene) if scene.container is not None else fluid
     if color.space == "position":
         return float(np.linalg.norm((box[1] - box[0])[:2]) / 2) or 1.0
     g = np.asarray(scene.physics.gravity, dtype=float)
@@ -84,6 +86,17 @@ def color_scale(scene: Scene) -> float:
     drop = max(0.0, float((_corners(*fluid) @ up).max() - (_corners(*box) @ up).min()))
     v0 = max([float(np.linalg.norm(b.velocity)) for b in scene.fluid_blocks] + [e.speed for e in scene.emitters])
     return float(np.sqrt(v0**2 + 2.0 * float(np.linalg.norm(g)) * drop)) or 1.0
+
+
+def container_bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """World bounds (m) of the scene's container, kept by its settings: the colours of every frame
+    ask for them, and a mesh container would otherwise be read from its file each time."""
+    return _bounds(scene.container.model_dump_json())
+
+
+@functools.lru_cache(maxsize=8)
+def _bounds(container_json: str) -> tuple[np.ndarray, np.ndarray]:
+    return ContainerGeometry(TypeAdapter(Container).validate_json(container_json)).bounds()
 
 
 def _corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -94,6 +107,6 @@ def _corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 def color_centre(scene: Scene, positions: np.ndarray) -> np.ndarray:
     """Origin of the paper's position colouring: the container's centre, else the fluid's."""
     if scene.container is not None:
-        lo, hi = ContainerGeometry(scene.container).bounds()
+        lo, hi = container_bounds(scene)
         return (lo + hi) / 2
     return positions.mean(axis=0) if len(positions) else np.zeros(3)
