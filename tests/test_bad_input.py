@@ -56,3 +56,21 @@ def test_low_disk_ok_turns_the_disk_refusal_into_a_warning(tmp_path, monkeypatch
     line = check_disk(scene, tmp_path / "run", 5000, warn_only=True)
     assert line.startswith("time.fps: 1e+09")
     assert check_disk(load_scene(ROOT / "configs" / "dam_break.yaml"), tmp_path / "run", 5000) is None
+
+
+def test_a_gpu_run_is_refused_when_the_host_cannot_sample_its_particles():
+    """On a GPU the host still samples the particles (float64 positions and the container test):
+    a device with room but a host without it is one line naming the spacing, and on the host; on
+    the CPU device both shares come out of the one memory."""
+    from warpsph.config import load_scene
+    from warpsph.errors import ConfigError
+    from warpsph.preflight import HOST_BYTES, check_memory, estimate
+
+    scene = load_scene(ROOT / "configs" / "dam_break.yaml", ["particles.spacing=0.001"])
+    est = estimate(scene)
+    host = (est.particles + est.walls) * HOST_BYTES
+    with pytest.raises(ConfigError, match=r"^particles.spacing: 0.001 m gives .* bytes on the host"):
+        check_memory(scene, 1e15, "cuda:0", host_free_bytes=0.5 * host)
+    assert check_memory(scene, 1e15, "cuda:0", host_free_bytes=2 * host) == est
+    with pytest.raises(ConfigError, match="bytes on cpu"):
+        check_memory(scene, est.device_bytes() + 0.5 * host, "cpu", host_free_bytes=None)

@@ -6,6 +6,7 @@ value and the fix (:class:`ConfigError`, exit 2)."""
 from __future__ import annotations
 
 import math
+import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,15 +58,26 @@ def estimate(scene: Scene) -> Estimate:
     return Estimate(int(fluid), int(reserve), int(walls))
 
 
-def check_memory(scene: Scene, free_bytes: float, device_name: str) -> Estimate:
-    """Refuse a scene whose particles would not fit the device's free memory."""
+def check_memory(scene: Scene, free_bytes: float, device_name: str, host_free_bytes: float | None) -> Estimate:
+    """Refuse a scene whose particles would not fit the device's free memory, or the host's while
+    the host samples them (``host_free_bytes`` None: the device is the host, one memory for both)."""
     est = estimate(scene)
-    need = est.device_bytes()
-    if need <= free_bytes:
-        return est
+    host = (est.particles + est.walls) * HOST_BYTES
+    needs = [(est.device_bytes() + (host if host_free_bytes is None else 0.0), free_bytes, device_name)]
+    if host_free_bytes is not None:
+        needs.append((host, host_free_bytes, "the host"))
+    for need, free, where in needs:
+        if need > free:
+            refuse(scene, est, need, free, where)
+    return est
+
+
+def refuse(scene: Scene, est: Estimate, need: float, free: float, where: str) -> None:
+    """The one line for particles that do not fit: the emitter's key when its reserve is most of
+    them, else the spacing, with the value that would fit."""
     what = (
         f"about {est.particles:.3g} particles (fluid {est.fluid:.3g}, emitter reserve {est.reserve:.3g}) and "
-        f"{est.walls:.3g} wall particles, {need:.3g} bytes on {device_name}, which has {free_bytes:.3g} free"
+        f"{est.walls:.3g} wall particles, {need:.3g} bytes on {where}, which has {free:.3g} free"
     )
     if est.reserve > est.fluid + est.walls:
         k, e = max(enumerate(scene.emitters), key=lambda ke: ke[1].flow_rate * (ke[1].end_time - ke[1].start_time))
@@ -73,12 +85,16 @@ def check_memory(scene: Scene, free_bytes: float, device_name: str) -> Estimate:
             f"emitters.{k}: flow_rate {e.flow_rate:g} m³/s from {e.start_time:g} to {e.end_time:g} s needs {what}; "
             "lower its flow_rate or shorten its time window"
         )
-    fit = (free_bytes / need) ** (1.0 / 3.0)
+    fit = (free / need) ** (1.0 / 3.0)
     raise ConfigError(
         f"particles.spacing: {scene.particles.spacing:g} m gives {what}; raise particles.spacing to at least "
         f"{scene.particles.spacing / fit:.3g} m or shrink fluid_blocks"
     )
-    return est
+
+
+def host_free_bytes() -> float:
+    """Memory the host can still give (bytes): its available physical pages."""
+    return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
 
 
 def frame_bytes(scene: Scene, particles: int) -> float:

@@ -27,7 +27,7 @@ from warpsph.geometry import sample_fluid_block
 from warpsph.io.sinks import wants_sinks
 from warpsph.io.writer import open_writer
 from warpsph.monitor import HealthMonitor
-from warpsph.preflight import check_disk, check_memory
+from warpsph.preflight import check_disk, check_memory, host_free_bytes
 from warpsph.shapes import ContainerGeometry
 from warpsph.timestep import time_step_warnings
 
@@ -162,7 +162,7 @@ def run_scene(
     start = time.perf_counter()
     device = resolve_device(device or scene.device)
     target = wp.get_device(device)
-    estimate = check_memory(scene, float(target.free_memory), target.name)
+    estimate = check_memory(scene, float(target.free_memory), target.name, None if target.is_cpu else host_free_bytes())
     disk_warning = check_disk(scene, out_dir, estimate.particles, warn_only=low_disk_ok)
     saved = checkpoint.latest(out_dir, scene) if resume else None
     phases: dict = {"setup": 0.0, "simulate": 0.0, "output": 0.0}
