@@ -36,7 +36,7 @@ def nozzle_layer(emitter: Emitter, spacing: float) -> np.ndarray:
     area (n Δx² ≥ π r²). Layers leave every n Δx³/Q seconds, so they are n Δx²/(π r²) ≥ 1 spacings
     apart along the jet: a disc of fewer points would put each layer inside the last one's kernel
     (at 3.5 mm, 9 points for the candy ocean's 10.2 Δx² bring layers 0.88 Δx apart, which the
-    Tait pressure blows apart sideways)."""
+    Tait pressure blows apart sideways). A nozzle narrower than a particle emits its centre point."""
     radius = math.sqrt(emitter.flow_rate / (math.pi * emitter.speed))
     axis = np.asarray(emitter.direction, dtype=float)
     axis /= np.linalg.norm(axis)

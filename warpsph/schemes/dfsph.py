@@ -411,7 +411,7 @@ class DFSPH:
         device until the solve stops.
 
         Half of it by default, as SPlisHSPlasH: the whole last κ takes 8.4 density iterations a
-        step on the slab dam break (a/Δx = 20) instead of 26.6, with the same front, but the error
+        step on the slab dam break (a/Δx = 20) instead of 33.5, with a front within a point, but the error
         the solve leaves (it counts compression only) builds up from step to step, and a tank at
         rest ends 18 % off ρ0 g d instead of 1.7 % (README, DFSPH)."""
         st, nbrs, n = sim.state, sim.neighbors.view, sim.state.count
