@@ -90,8 +90,10 @@ def test_divergence_solve_removes_a_compressing_velocity_field():
 
 def test_tank_at_rest_stays_at_rest_with_its_pressure_hydrostatic():
     """From its hydrostatic pressure, gravity on: the density error under its tolerance, the tank
-    at its rest density, and the probes' pressure within 3 % of ρ0 g d (L2 over ρ0 g H; 2.0 %
-    measured with half the last κ as the warm start, 18 % with the whole: README, DFSPH). DFSPH's
+    at its rest density, and the probes' pressure within 4 % of ρ0 g d (L2 over ρ0 g H; 18 % with
+    the whole last κ as the warm start, README, DFSPH). With half of it, measured here with the
+    density tolerance 0.9 / 1 / 1.1 × 10⁻⁴: 2.5 / 2.7 / 3.0 % for plain Jacobi, 2.0 / 3.8 / 2.2 %
+    with the Chebyshev weights (ρ = 0.95); the tank's slow sloshing makes this spread. DFSPH's
     tank is not as still as WCSPH's (|v| < 0.01 m/s there): its particles keep moving at up to
     0.1 m/s, about 7 % of √(2 g H)."""
     scene = load_scene(
@@ -109,7 +111,25 @@ def test_tank_at_rest_stays_at_rest_with_its_pressure_hydrostatic():
     assert report["last_error"] <= scene.physics.dfsph.density_tolerance
     assert report["steps_at_max_iterations"] == 0
     assert abs(solver.field("density").mean() / scene.physics.rest_density - 1.0) < 0.003
-    assert hydrostatic_error(frames, scene)["pressure_l2"] < 0.03
+    assert hydrostatic_error(frames, scene)["pressure_l2"] < 0.04
+
+
+def test_chebyshev_weights_take_fewer_density_iterations_for_the_same_flow():
+    """The slab dam break's first 0.1 s at a/Δx = 10: the Chebyshev-accelerated constant-density
+    solve meets its tolerance in fewer iterations than plain relaxed Jacobi (5.7 against 11.8 a
+    step to t = 0.25 s, measured), and the column spreads the same (its front within a spacing)."""
+    runs = {}
+    for rho in (0.0, 0.95):
+        overrides = ["device=cpu", "physics.solver=dfsph", "particles.spacing=0.01", "time.end_time=0.1",
+                     f"physics.dfsph.chebyshev={rho}"]  # fmt: skip
+        scene = load_scene(ROOT / "configs" / "dam_break_slab.yaml", overrides)
+        solver = build_solver(scene)
+        solver.advance_to(scene.time.end_time)
+        report = solver.scheme.report()["density"]
+        assert report["steps_at_max_iterations"] == 0
+        runs[rho] = report["iterations_mean"], solver.field("position")[:, 0].max()
+    assert runs[0.95][0] < 0.8 * runs[0.0][0]
+    assert runs[0.95][1] == pytest.approx(runs[0.0][1], abs=0.01)
 
 
 @pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])

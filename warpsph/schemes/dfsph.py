@@ -18,13 +18,19 @@ One step, from the positions the neighbour lists were built for:
 The walls are Akinci 2012 boundary particles (Ψ_b from the walls' own number density); a wall
 particle takes the fluid particle's own κ_i (the standard DFSPH pairing, eq. 2017 §4.4 with
 one-sided boundary terms), and gates bring their velocity v_b into Dρ/Dt. Both solves are
-relaxed Jacobi (ω = 0.5: with the spiky gradient, ω = 1 oscillates and grows), projected so that
-κ ≥ 0 (a free surface does not pull), and warm-started with a fraction of the last step's κ (the
-arrays travel with the particles through the cell sort). Their loops run on the device (``wp.capture_while``: a
-conditional node in a CUDA graph, a host loop on the CPU), so a captured chunk holds every
-iteration. Particles with fewer than ``MIN_NEIGHBOURS`` neighbours within h (spray, the outer
-surface layer) get no divergence correction: their velocity divergence is that of a free surface,
-not an error.
+relaxed Jacobi (ω = 0.5: with the spiky gradient, ω = 1 and 0.75 make the constant-density solve
+oscillate and grow; the divergence solve holds at ω = 1), projected so that κ ≥ 0 (a free
+surface does not pull), and warm-started with a fraction of the last step's κ (the arrays travel
+with the particles through the cell sort). The constant-density solve is Chebyshev-accelerated
+from its fourth iteration (Wang 2015, "A Chebyshev Semi-Iterative Approach for Accelerating
+Projective and Position-based Dynamics", eq. 12, with ``physics.dfsph.chebyshev`` as the Jacobi
+iteration's spectral radius ρ): 11.5 iterations a step instead of 33.5 on the slab dam break
+(a/Δx = 20), the same front. SPlisHSPlasH's update (only compression counted, κ only growing,
+ω = 1 in both solves) took 14.8 with a front a point later and a tank at rest 2.3–4.7 % off ρ0 g d
+instead of 1.7–2.1 %. The solves' loops run on the device (``wp.capture_while``: a conditional node
+in a CUDA graph, a host loop on the CPU), so a captured chunk holds every iteration. Particles
+with fewer than ``MIN_NEIGHBOURS`` neighbours within h (spray, the outer surface layer) get no
+divergence correction: their velocity divergence is that of a free surface, not an error.
 """
 
 from __future__ import annotations
@@ -42,6 +48,8 @@ from warpsph.kernels import spiky, spiky_gradient
 
 # Jacobi relaxation ω, as SPlisHSPlasH ≥ 2.12 and IISPH (Ihmsen et al. 2014); ω = 1 diverges here
 RELAXATION = wp.constant(0.5)
+# the constant-density solve's first iterations that are plain Jacobi before the Chebyshev weights
+CHEBYSHEV_START = wp.constant(3)
 MIN_NEIGHBOURS = wp.constant(20)  # 3-D; fewer within h: no divergence correction (as SPlisHSPlasH)
 FACTOR_FLOOR = wp.constant(1.0e-9)  # of (|Σ m∇W|² + Σ|m∇W|²) ρ0⁻² h² below which α_i = 0 (no neighbours)
 # per-solve totals on the device: iterations summed, most in one step, steps that hit the maximum,
@@ -135,7 +143,9 @@ def density_factor_kernel(boundary: bool, half: bool) -> wp.Kernel:
 def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
     """One Jacobi update of a solve's κ: the density rate Dρ_i/Dt (kg/m³/s) of u = v + c a (c = 0 for
     the divergence solve, Δt for the density solve), the residual e_i, the increment δ_i of κ_i,
-    κ_i + δ_i = max(κ_i + e_i α_i s, 0), and the error summed into ``error`` (kg/m³).
+    κ_i + δ_i = max(κ'_i + w (κ_i + ω e_i α_i s − κ'_i), 0) with κ'_i the iterate before (``previous``)
+    and w the solve's Chebyshev weight (``weight``, 1 without acceleration: plain relaxed Jacobi), and
+    the error summed into ``error`` (kg/m³).
     Divergence: e = Dρ/Dt (0 with fewer than ``MIN_NEIGHBOURS``), s = 1 (κ in m²/s), error
     max(e, 0) Δt. Density: e = ρ_i + Δt Dρ/Dt − ρ0, s = 1/Δt² (κ in m⁵/(kg s²), the unit of p/ρ²),
     error max(e, 0), and p_i = κ_i ρ_i² (Pa) written.
@@ -156,10 +166,12 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
         density: wp.array(dtype=float),
         alpha: wp.array(dtype=float),
         neighbours: wp.array(dtype=int),
+        weight: wp.array(dtype=float),
         kappa: wp.array(dtype=float),
         delta: wp.array(dtype=float),
         pressure: wp.array(dtype=float),
         error: wp.array(dtype=float),
+        previous: wp.array(dtype=float),
     ):
         i = wp.tid()
         xi = x[i]
@@ -199,7 +211,11 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
             scale = 0.0
             if dt > 0.0:
                 scale = alpha[i] / (dt * dt)
-        step = wp.max(k + RELAXATION * e * scale, 0.0) - k
+        # Chebyshev semi-iteration on the Jacobi update κ̂ (Wang 2015 eq. 12): κ' + w (κ̂ − κ'), κ' the
+        # iterate before this one, written as κ̂ + (w − 1)(κ̂ − κ') so that w = 1 is plain Jacobi exactly
+        jacobi = k + RELAXATION * e * scale
+        step = wp.max(jacobi + (weight[0] - 1.0) * (jacobi - previous[i]), 0.0) - k
+        previous[i] = k
         k += step
         kappa[i] = k
         delta[i] = step
@@ -256,20 +272,24 @@ def pressure_change_kernel(boundary: bool, half: bool) -> wp.Kernel:
 
 @wp.struct
 class SolveControl:
-    """When one solve stops: mean error ≤ tolerance (kg/m³) after ≥ fewest iterations, or at most."""
+    """When one solve stops: mean error ≤ tolerance (kg/m³) after ≥ fewest iterations, or at most;
+    ``chebyshev``: the spectral radius ρ its Chebyshev weights assume (0: none)."""
 
     tolerance: float
     fewest: int
     most: int
+    chebyshev: float
 
 
 @wp.kernel(enable_backward=False)
 def begin_solve(clock: wp.array(dtype=wp.float64), divergence: int, iteration: wp.array(dtype=int),
-                go: wp.array(dtype=int)):  # fmt: skip
-    """Start a solve, unless the step takes no time: a captured chunk has a fixed number of
-    substeps, and those after the frame's end has been reached (Δt = 0) must leave v as it is (the
-    divergence solve runs before the step's Δt is chosen: idle when t has reached t_end)."""
+                go: wp.array(dtype=int), weight: wp.array(dtype=float)):  # fmt: skip
+    """Start a solve (its Chebyshev weight 1), unless the step takes no time: a captured chunk has a
+    fixed number of substeps, and those after the frame's end has been reached (Δt = 0) must leave
+    v as it is (the divergence solve runs before the step's Δt is chosen: idle when t has reached
+    t_end)."""
     iteration[0] = 0
+    weight[0] = 1.0
     idle = clock[1] == wp.float64(0.0)
     if divergence != 0:
         idle = clock[0] >= clock[2]
@@ -293,11 +313,19 @@ def decide(
     go: wp.array(dtype=int),
     totals: wp.array(dtype=int),
     last_error: wp.array(dtype=float),
+    weight: wp.array(dtype=float),
 ):
     """After an iteration: go on while it < fewest, or the mean error is above the tolerance and
-    it < most; on stopping, add the step's iterations to the totals."""
+    it < most; on stopping, add the step's iterations to the totals. The next iteration's
+    Chebyshev weight (Wang 2015 eq. 12, from iteration ``CHEBYSHEV_START``): 2/(2 − ρ²), then
+    4/(4 − ρ² w); 1 throughout for ρ = 0."""
     it = iteration[0] + 1
     iteration[0] = it
+    rho2 = control.chebyshev * control.chebyshev
+    if it == CHEBYSHEV_START:
+        weight[0] = 2.0 / (2.0 - rho2)
+    elif it > CHEBYSHEV_START:
+        weight[0] = 4.0 / (4.0 - rho2 * weight[0])
     mean = error[0] / float(wp.max(count, 1))
     error[0] = 0.0
     more = it < control.most and (it < control.fewest or mean > control.tolerance)
@@ -318,6 +346,8 @@ class IterativeSolve:
         self.name, self.kappa, self.control, self.residual = name, kappa, control, residual
         with wp.ScopedDevice(device):
             self.delta = wp.zeros(capacity, dtype=float)
+            self.previous = wp.zeros(capacity, dtype=float)
+            self.weight = wp.ones(1, dtype=float)
             self.error = wp.zeros(1, dtype=float)
             self.last_error = wp.zeros(1, dtype=float)
             self.iteration = wp.zeros(1, dtype=int)
@@ -352,9 +382,11 @@ class DFSPH:
         density = SolveControl()
         density.tolerance = settings.density_tolerance * rest_density
         density.fewest, density.most = settings.min_iterations, settings.max_iterations
+        density.chebyshev = settings.chebyshev
         divergence = SolveControl()
         divergence.tolerance = settings.divergence_tolerance * rest_density
         divergence.fewest, divergence.most = settings.divergence_min_iterations, settings.divergence_max_iterations
+        divergence.chebyshev = 0.0
         self.density_solve = IterativeSolve(
             "density", state.scalars["kappa_density"], density, state.capacity, device,
             residual_kernel(False, boundary, half),
@@ -410,14 +442,14 @@ class DFSPH:
         """Warm start with a fraction of the last step's κ (``warm_start``), then iterate on the
         device until the solve stops.
 
-        Half of it by default, as SPlisHSPlasH: the whole last κ takes 8.4 density iterations a
-        step on the slab dam break (a/Δx = 20) instead of 33.5, with a front within a point, but the error
+        Half of it by default, as SPlisHSPlasH: with plain Jacobi the whole last κ took 8.4 density
+        iterations a step on the slab dam break (a/Δx = 20) instead of 33.5, with a front within a point, but the error
         the solve leaves (it counts compression only) builds up from step to step, and a tank at
         rest ends 18 % off ρ0 g d instead of 1.7 % (README, DFSPH)."""
         st, nbrs, n = sim.state, sim.neighbors.view, sim.state.count
         change_inputs = (nbrs, st.x, self.wall_gradient, sim.params)
         divergence = int(solve is self.divergence_solve)
-        wp.launch(begin_solve, 1, inputs=(sim.clock, divergence), outputs=(solve.iteration, solve.go))
+        wp.launch(begin_solve, 1, inputs=(sim.clock, divergence), outputs=(solve.iteration, solve.go, solve.weight))
         if self.settings.warm_start != 1.0:
             wp.launch(warm_start, n, inputs=(self.settings.warm_start, solve.go), outputs=(solve.kappa,))
         wp.launch(self._change, n, inputs=(*change_inputs, solve.kappa, solve.go), outputs=(target,))
@@ -429,13 +461,13 @@ class DFSPH:
                 solve.residual,
                 n,
                 inputs=(nbrs, st.x, st.v, st.accel, self.wall_gradient, self.wall_flux, sim.params, sim.clock,
-                        st.density, self.alpha, self.neighbours),
-                outputs=(solve.kappa, solve.delta, st.pressure, solve.error),
+                        st.density, self.alpha, self.neighbours, solve.weight),
+                outputs=(solve.kappa, solve.delta, st.pressure, solve.error, solve.previous),
             )  # fmt: skip
             wp.launch(self._change, n, inputs=(*change_inputs, solve.delta, solve.go), outputs=(target,))
             wp.launch(
                 decide, 1, inputs=(solve.error, n, solve.control),
-                outputs=(solve.iteration, solve.go, solve.totals, solve.last_error),
+                outputs=(solve.iteration, solve.go, solve.totals, solve.last_error, solve.weight),
             )  # fmt: skip
 
         wp.capture_while(solve.go, iterate)
