@@ -1,4 +1,5 @@
-"""On a GPU: a run stopped after a checkpoint and resumed, against the uninterrupted run (not CI).
+"""On a GPU: a run stopped after a checkpoint and resumed, and a second uninterrupted run, each against
+the uninterrupted run (not CI).
 
 python scripts/gpu-resume-check.py --device cuda:0
 """
@@ -37,12 +38,15 @@ if __name__ == "__main__":
         scene = Path(tmp) / "scene.yaml"
         scene.write_text(SCENE)
         for solver in ("wcsph", "dfsph"):
-            full, part = Path(tmp) / f"full-{solver}", Path(tmp) / f"part-{solver}"
+            full, again, part = (Path(tmp) / f"{kind}-{solver}" for kind in ("full", "again", "part"))
             common = ["--device", args.device, "--quiet", "--set", f"physics.solver={solver}"]
             assert main(["run", str(scene), "--out", str(full), *common]) == 0
+            assert main(["run", str(scene), "--out", str(again), *common]) == 0
             assert main(["run", str(scene), "--out", str(part), "--end-time", "0.1", *common]) == 0
             assert main(["run", "--resume", str(part), "--end-time", "0.2", "--device", args.device, "--quiet"]) == 0
-            (x0, v0), (x1, v1) = last(full), last(part)
-            print(f"{solver}: resumed at 0.1 s, at 0.2 s |Δx| max {np.abs(x1 - x0).max():.3g} m, mean "
-                  f"{np.abs(x1 - x0).mean():.3g} m; |Δv| max {np.abs(v1 - v0).max():.3g} m/s; bitwise "
-                  f"{np.array_equal(x0, x1)}", flush=True)  # fmt: skip
+            (x0, v0) = last(full)
+            for label, run in (("resumed at 0.1 s", part), ("a second uninterrupted run", again)):
+                x1, v1 = last(run)
+                print(f"{solver}: {label}, at 0.2 s |Δx| max {np.abs(x1 - x0).max():.3g} m, mean "
+                      f"{np.abs(x1 - x0).mean():.3g} m; |Δv| max {np.abs(v1 - v0).max():.3g} m/s; bitwise "
+                      f"{np.array_equal(x0, x1)}", flush=True)  # fmt: skip
