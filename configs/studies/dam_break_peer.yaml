@@ -16,6 +16,6 @@ vary:
 peers:
   "SPlisHSPlasH 2.16 WCSPH, 2 cores, issue 15": [[0.61, 0.17], [8.5, 0.10], [157.0, 0.099]]
   "SPlisHSPlasH 2.16 DFSPH, 2 cores, issue 15": [[0.21, 0.032], [3.5, 0.034], [59.0, 0.027]]
-  # re-run on this machine (commit c5a063d, Akinci walls, ν = 1e-6, CFL 0.5, fluid filling [0, a]),
-  # measured with this project's front metric: its default step, then the step capped at 2.5e-4 s
-  "SPlisHSPlasH 2.16 DFSPH a/20, re-run here": [[6.5, 0.070]]
+  # re-run on this machine (commit c5a063d, Akinci walls, ν = 1e-6, its CFL step, fluid filling
+  # [0, a], one thread), measured with this project's front metric; simulate time = its SimStep sum
+  "SPlisHSPlasH 2.16 DFSPH, re-run here, 1 thread": [[0.73, 0.1032], [13.1, 0.0741], [307.0, 0.0250]]
