@@ -52,6 +52,10 @@ RELAXATION = wp.constant(0.5)
 CHEBYSHEV_START = wp.constant(3)
 MIN_NEIGHBOURS = wp.constant(20)  # 3-D; fewer within h: no divergence correction (as SPlisHSPlasH)
 FACTOR_FLOOR = wp.constant(1.0e-9)  # of (|Σ m∇W|² + Σ|m∇W|²) ρ0⁻² h² below which α_i = 0 (no neighbours)
+# the solves' error is summed into this many slots on a GPU, a particle's into slot i mod ERROR_SLOTS
+# (one address taking every particle's atomic add serialises them: the iteration's largest cost at
+# 1e6 particles); on the CPU, whose threads run in order, into one
+ERROR_SLOTS = wp.constant(256)
 # per-solve totals on the device: iterations summed, most in one step, steps that hit the maximum,
 # steps solved, and the last mean error (kg/m³)
 ITERATIONS, MOST, AT_MAXIMUM, SOLVES = 0, 1, 2, 3
@@ -222,7 +226,10 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
         if wp.static(not divergence):
             pressure[i] = k * density[i] * density[i]
         if residual > 0.0:
-            wp.atomic_add(error, 0, residual)
+            if wp.static(half):
+                wp.atomic_add(error, 0, residual)
+            else:
+                wp.atomic_add(error, i % ERROR_SLOTS, residual)
 
     return solve_residual
 
@@ -307,6 +314,7 @@ def warm_start(fraction: float, go: wp.array(dtype=int), kappa: wp.array(dtype=f
 @wp.kernel(enable_backward=False)
 def decide(
     error: wp.array(dtype=float),
+    slots: int,
     count: int,
     control: SolveControl,
     iteration: wp.array(dtype=int),
@@ -315,7 +323,8 @@ def decide(
     last_error: wp.array(dtype=float),
     weight: wp.array(dtype=float),
 ):
-    """After an iteration: go on while it < fewest, or the mean error is above the tolerance and
+    """After an iteration: the mean error from the ``slots`` partial sums in ``error`` (then
+    zeroed); go on while it < fewest, or the mean error is above the tolerance and
     it < most; on stopping, add the step's iterations to the totals. The next iteration's
     Chebyshev weight (Wang 2015 eq. 12, from iteration ``CHEBYSHEV_START``): 2/(2 − ρ²), then
     4/(4 − ρ² w); 1 throughout for ρ = 0."""
@@ -326,8 +335,11 @@ def decide(
         weight[0] = 2.0 / (2.0 - rho2)
     elif it > CHEBYSHEV_START:
         weight[0] = 4.0 / (4.0 - rho2 * weight[0])
-    mean = error[0] / float(wp.max(count, 1))
-    error[0] = 0.0
+    total = float(0.0)
+    for slot in range(slots):
+        total += error[slot]
+        error[slot] = 0.0
+    mean = total / float(wp.max(count, 1))
     more = it < control.most and (it < control.fewest or mean > control.tolerance)
     go[0] = int(more)
     if not more:
@@ -342,13 +354,15 @@ def decide(
 class IterativeSolve:
     """One of DFSPH's two solves: its control, its κ (carried by the state), its device counters."""
 
-    def __init__(self, name: str, kappa: wp.array, control: SolveControl, capacity: int, device, residual):
+    def __init__(self, name: str, kappa: wp.array, control: SolveControl, capacity: int, device, residual,
+                 half: bool):  # fmt: skip
         self.name, self.kappa, self.control, self.residual = name, kappa, control, residual
+        self.slots = 1 if half else ERROR_SLOTS  # the residual kernel's partial sums of the error
         with wp.ScopedDevice(device):
             self.delta = wp.zeros(capacity, dtype=float)
             self.previous = wp.zeros(capacity, dtype=float)
             self.weight = wp.ones(1, dtype=float)
-            self.error = wp.zeros(1, dtype=float)
+            self.error = wp.zeros(self.slots, dtype=float)
             self.last_error = wp.zeros(1, dtype=float)
             self.iteration = wp.zeros(1, dtype=int)
             self.go = wp.zeros(1, dtype=int)
@@ -389,11 +403,11 @@ class DFSPH:
         divergence.chebyshev = 0.0
         self.density_solve = IterativeSolve(
             "density", state.scalars["kappa_density"], density, state.capacity, device,
-            residual_kernel(False, boundary, half),
+            residual_kernel(False, boundary, half), half,
         )  # fmt: skip
         self.divergence_solve = IterativeSolve(
             "divergence", state.scalars["kappa_divergence"], divergence, state.capacity, device,
-            residual_kernel(True, boundary, half),
+            residual_kernel(True, boundary, half), half,
         )  # fmt: skip
         self.solves = (self.density_solve, self.divergence_solve) if settings.divergence else (self.density_solve,)
         if pressures is not None and len(pressures):
@@ -466,7 +480,7 @@ class DFSPH:
             )  # fmt: skip
             wp.launch(self._change, n, inputs=(*change_inputs, solve.delta, solve.go), outputs=(target,))
             wp.launch(
-                decide, 1, inputs=(solve.error, n, solve.control),
+                decide, 1, inputs=(solve.error, solve.slots, n, solve.control),
                 outputs=(solve.iteration, solve.go, solve.totals, solve.last_error, solve.weight),
             )  # fmt: skip
 
