@@ -53,8 +53,8 @@ CHEBYSHEV_START = wp.constant(3)
 MIN_NEIGHBOURS = wp.constant(20)  # 3-D; fewer within h: no divergence correction (as SPlisHSPlasH)
 FACTOR_FLOOR = wp.constant(1.0e-9)  # of (|Σ m∇W|² + Σ|m∇W|²) ρ0⁻² h² below which α_i = 0 (no neighbours)
 # the solves' error is summed into this many slots on a GPU, a particle's into slot i mod ERROR_SLOTS
-# (one address taking every particle's atomic add serialises them: the iteration's largest cost at
-# 1e6 particles); on the CPU, whose threads run in order, into one
+# (one address taking every compressed particle's atomic add serialises them); on the CPU, whose
+# threads run in order, into one
 ERROR_SLOTS = wp.constant(256)
 # per-solve totals on the device: iterations summed, most in one step, steps that hit the maximum,
 # steps solved, and the last mean error (kg/m³)
