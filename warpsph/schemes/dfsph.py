@@ -149,7 +149,7 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
     the divergence solve, Δt for the density solve), the residual e_i, the increment δ_i of κ_i,
     κ_i + δ_i = max(κ'_i + w (κ_i + ω e_i α_i s − κ'_i), 0) with κ'_i the iterate before (``previous``)
     and w the solve's Chebyshev weight (``weight``, 1 without acceleration: plain relaxed Jacobi), and
-    the error summed into ``error`` (kg/m³).
+    the error summed into ``error`` (kg/m³; particle i into slot i mod its length).
     Divergence: e = Dρ/Dt (0 with fewer than ``MIN_NEIGHBOURS``), s = 1 (κ in m²/s), error
     max(e, 0) Δt. Density: e = ρ_i + Δt Dρ/Dt − ρ0, s = 1/Δt² (κ in m⁵/(kg s²), the unit of p/ρ²),
     error max(e, 0), and p_i = κ_i ρ_i² (Pa) written.
@@ -226,10 +226,7 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
         if wp.static(not divergence):
             pressure[i] = k * density[i] * density[i]
         if residual > 0.0:
-            if wp.static(half):
-                wp.atomic_add(error, 0, residual)
-            else:
-                wp.atomic_add(error, i % ERROR_SLOTS, residual)
+            wp.atomic_add(error, i % error.shape[0], residual)
 
     return solve_residual
 
@@ -314,7 +311,6 @@ def warm_start(fraction: float, go: wp.array(dtype=int), kappa: wp.array(dtype=f
 @wp.kernel(enable_backward=False)
 def decide(
     error: wp.array(dtype=float),
-    slots: int,
     count: int,
     control: SolveControl,
     iteration: wp.array(dtype=int),
@@ -323,7 +319,7 @@ def decide(
     last_error: wp.array(dtype=float),
     weight: wp.array(dtype=float),
 ):
-    """After an iteration: the mean error from the ``slots`` partial sums in ``error`` (then
+    """After an iteration: the mean error from the partial sums in ``error``'s slots (then
     zeroed); go on while it < fewest, or the mean error is above the tolerance and
     it < most; on stopping, add the step's iterations to the totals. The next iteration's
     Chebyshev weight (Wang 2015 eq. 12, from iteration ``CHEBYSHEV_START``): 2/(2 − ρ²), then
@@ -336,7 +332,7 @@ def decide(
     elif it > CHEBYSHEV_START:
         weight[0] = 4.0 / (4.0 - rho2 * weight[0])
     total = float(0.0)
-    for slot in range(slots):
+    for slot in range(error.shape[0]):
         total += error[slot]
         error[slot] = 0.0
     mean = total / float(wp.max(count, 1))
@@ -357,12 +353,11 @@ class IterativeSolve:
     def __init__(self, name: str, kappa: wp.array, control: SolveControl, capacity: int, device, residual,
                  half: bool):  # fmt: skip
         self.name, self.kappa, self.control, self.residual = name, kappa, control, residual
-        self.slots = 1 if half else ERROR_SLOTS  # the residual kernel's partial sums of the error
         with wp.ScopedDevice(device):
             self.delta = wp.zeros(capacity, dtype=float)
             self.previous = wp.zeros(capacity, dtype=float)
             self.weight = wp.ones(1, dtype=float)
-            self.error = wp.zeros(self.slots, dtype=float)
+            self.error = wp.zeros(1 if half else ERROR_SLOTS, dtype=float)  # the error's partial sums
             self.last_error = wp.zeros(1, dtype=float)
             self.iteration = wp.zeros(1, dtype=int)
             self.go = wp.zeros(1, dtype=int)
@@ -480,7 +475,7 @@ class DFSPH:
             )  # fmt: skip
             wp.launch(self._change, n, inputs=(*change_inputs, solve.delta, solve.go), outputs=(target,))
             wp.launch(
-                decide, 1, inputs=(solve.error, solve.slots, n, solve.control),
+                decide, 1, inputs=(solve.error, n, solve.control),
                 outputs=(solve.iteration, solve.go, solve.totals, solve.last_error, solve.weight),
             )  # fmt: skip
 
