@@ -165,6 +165,11 @@ class Walls:
     def __len__(self) -> int:
         return len(self.x)
 
+    def nbytes(self) -> int:
+        """Device bytes of the wall particles: x, v, Ψ, the sums and the hash grid's point arrays
+        (24 B a point, see :meth:`NeighborSearch.nbytes_per_particle`)."""
+        return sum(a.capacity for a in (self.x, self.v, self.psi, self.sums)) + 24 * len(self)
+
     def move_gates(self, clock: wp.array) -> None:
         """Place the gates at the clock's time (the neighbour lists' skin covers their motion)."""
         if self.gates is None:

@@ -317,5 +317,7 @@ class Simulation:
                 check()
 
     def nbytes_per_particle(self) -> float:
-        """Device bytes per particle of the state and the neighbour lists (grid buckets aside)."""
-        return self.state.nbytes_per_particle() + self.neighbors.nbytes_per_particle()
+        """Device bytes per fluid particle (of the capacity): the state, the neighbour search and
+        the walls' share (grid buckets aside: a fixed table of at most 128³ × 8 B)."""
+        walls = self.walls.nbytes() / max(self.capacity, 1) if self.walls is not None else 0.0
+        return self.state.nbytes_per_particle() + self.neighbors.nbytes_per_particle() + walls
