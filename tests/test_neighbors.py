@@ -1,7 +1,5 @@
 """Neighbour lists against brute force, periodic axes, and walls that cost only what fluid touches."""
 
-import math
-
 import numpy as np
 import pytest
 
@@ -45,18 +43,14 @@ def brute_force(x, y, radius, period, same):
 def lists(sim: Simulation):
     """The rows of the last build's fluid and wall lists, per row of the state (in either layout)."""
     nb, n = sim.neighbors.view, sim.count
-    pool_rows = nb.wall_row.numpy()[:n]
-    wall_counts = nb.wall_count.numpy()[:n]
-    assert ((pool_rows >= 0) == (wall_counts > 0)).all()  # a pool row for each row with walls
-    assert len(set(pool_rows[pool_rows >= 0])) == (pool_rows >= 0).sum() and (pool_rows < nb.wall_rows).all()
     rows = []
-    for count, index, slots, rows_of, row, slot in (
-        (nb.count, nb.index, nb.slots, np.arange(n), nb.row_stride, nb.slot_stride),
-        (nb.wall_count, nb.wall_index, nb.wall_slots, pool_rows, nb.wall_row_stride, nb.wall_slot_stride),
+    for count, index, slots, row, slot in (
+        (nb.count, nb.index, nb.slots, nb.row_stride, nb.slot_stride),
+        (nb.wall_count, nb.wall_index, nb.wall_slots, nb.wall_row_stride, nb.wall_slot_stride),
     ):
         counts, flat = count.numpy()[:n], index.numpy()
         assert (counts <= slots).all()  # nothing was cut
-        rows.append([np.sort(flat[r * row + np.arange(c) * slot]) for r, c in zip(rows_of, counts)])
+        rows.append([np.sort(flat[i * row + np.arange(c) * slot]) for i, c in enumerate(counts)])
     if nb.half:  # each fluid pair once, in its first row: every listed row is later, and both ways
         assert all((got > i).all() for i, got in enumerate(rows[0]))  # are the whole neighbourhood
         both = [list(got) for got in rows[0]]
@@ -238,20 +232,3 @@ def test_a_chunk_that_used_stale_lists_is_redone_at_a_shorter_cadence():
     assert fixed.steps == exact.steps
     front = [np.sort(s.field("position")[:, 0])[-20:] for s in (exact, fixed)]
     np.testing.assert_allclose(front[1], front[0], atol=0.02 * 0.005715)
-
-
-def test_a_wall_pool_too_small_is_grown_and_the_chunk_redone():
-    """Only rows with walls within reach take a pool row; a build that needs more rows than the
-    pool has (here made too small by hand) is redone with a larger pool, the same as a full one."""
-    reference, sim = build_solver(box_scene(jitter=0.3)), build_solver(box_scene(jitter=0.3))
-    nb = sim.neighbors
-    slots, wall_slots, rows = nb.sizes
-    with_walls = int((nb.view.wall_count.numpy()[: sim.count] > 0).sum())
-    assert 0 < with_walls < sim.count and rows == math.ceil(1.25 * with_walls)  # sized from the first build
-    nb._allocate((slots, wall_slots, 4))
-    nb.invalidate()
-    for s in (reference, sim):
-        s.advance_to(0.01)
-    assert nb.sizes[2] > 4 and sim.steps == reference.steps
-    np.testing.assert_array_equal(sim.field("position"), reference.field("position"))
-    assert_lists_match_brute_force(sim)

@@ -5,9 +5,7 @@ state is then gathered in cell order (neighbours sit close in memory), and every
 neighbours, fluid and wall, are filtered once, in one query, into lists of a fixed number of
 slots per particle (sized from the fullest row measured; a build that overflows them makes the
 driver redo its chunk with more). Each pass loops over its list instead of re-querying 27 cells
-whose candidates are mostly beyond h. Wall lists are pooled: only the rows that have a wall
-particle within reach get one (most of the fluid of a large tank has none), from a pool sized,
-like the slots, from the rows measured with headroom.
+whose candidates are mostly beyond h.
 
 The lists hold the pairs within h + s, s = ``SKIN`` h (Verlet lists; Verlet 1967): while no particle
 has moved more than s/2 since the build, every pair within h is in them, so they are rebuilt
@@ -113,10 +111,9 @@ def invert_order(grid: wp.uint64, order: wp.array(dtype=int), new_index: wp.arra
 @wp.struct
 class Neighbors:
     """Device view of the lists for kernels: row i's s-th fluid neighbour (s < min(count[i], slots))
-    is ``index[i·row_stride + s·slot_stride]``; its wall neighbours likewise in ``wall_*``, in the
-    pool row ``wall_row[i]`` (of ``wall_rows``; −1 for a row without walls). Rows are contiguous on
-    the CPU (row_stride = slots) and slots on a GPU (slot_stride = rows, so the threads of a warp
-    read one line). On the CPU, whose Warp back end runs a kernel's threads one
+    is ``index[i·row_stride + s·slot_stride]``; its wall neighbours likewise in ``wall_*``. Rows are
+    contiguous on the CPU (row_stride = slots) and slots on a GPU (slot_stride = capacity, so the
+    threads of a warp read one line). On the CPU, whose Warp back end runs a kernel's threads one
     after the other in order, fluid pairs are listed once (``half``): a pass computes each pair
     once and adds its opposite share to the later row, which has not run yet."""
 
@@ -126,10 +123,8 @@ class Neighbors:
     row_stride: int
     slot_stride: int
     wall_count: wp.array(dtype=int)
-    wall_row: wp.array(dtype=int)
     wall_index: wp.array(dtype=int)
     wall_slots: int
-    wall_rows: int
     wall_row_stride: int
     wall_slot_stride: int
     period: wp.vec3  # m; 0 on axes that are not periodic
@@ -157,15 +152,12 @@ def fluid_neighbor(nbrs: Neighbors, i: int, s: int):
 
 @wp.func
 def wall_count(nbrs: Neighbors, i: int):
-    """Row i's listed wall neighbours (none while its pool row is beyond an overflowing pool)."""
-    if nbrs.wall_row[i] >= nbrs.wall_rows:
-        return 0
     return wp.min(nbrs.wall_count[i], nbrs.wall_slots)
 
 
 @wp.func
 def wall_neighbor(nbrs: Neighbors, i: int, s: int):
-    return nbrs.wall_index[nbrs.wall_row[i] * nbrs.wall_row_stride + s * nbrs.wall_slot_stride]
+    return nbrs.wall_index[i * nbrs.wall_row_stride + s * nbrs.wall_slot_stride]
 
 
 @wp.func
@@ -188,15 +180,12 @@ def fill_lists(
     totals: wp.array(dtype=int),
     motion: wp.array(dtype=float),
     stale: wp.array(dtype=int),
-    pool: wp.array(dtype=int),
 ):
     """Row k's fluid neighbours (itself excluded; with ``half``, only those of a later row) and wall
-    particles within the list radius (m), in sorted-row indices, in one hash-grid query each; a row's
-    first wall neighbour takes it the next pool row (``pool``, zeroed before the build).
+    particles within the list radius (m), in sorted-row indices, in one hash-grid query each.
     totals = (most fluid neighbours of a row, most wall neighbours) of this build, then an overflow
-    flag and the same maxima since the driver cleared them, then the pool rows this build took and
-    the most since the driver cleared them: a row with more neighbours than slots keeps the first
-    ones (one beyond the pool, none), and the driver redoes the chunk with more. Resets the distance
+    flag and the same maxima since the driver cleared them: a row with more neighbours than slots
+    keeps the first ones, and the driver redoes the chunk with more slots. Resets the distance
     travelled since the build."""
     k = wp.tid()
     i = order[k]
@@ -213,25 +202,19 @@ def fill_lists(
                 c += 1
     nbrs.count[k] = c
     m = int(0)
-    row = int(-1)
     if wall_grid != wp.uint64(0):
         for b in wp.hash_grid_query(wall_grid, xi, radius):
             d = minimum_image(xi - wall_x[b], nbrs.period, nbrs.inv_period)
             if wp.dot(d, d) < r2:
-                if m == 0:
-                    row = wp.atomic_add(pool, 0, 1)
-                    record_count(totals, 6, row + 1)
-                    record_count(totals, 7, row + 1)
-                if m < nbrs.wall_slots and row < nbrs.wall_rows:
-                    nbrs.wall_index[row * nbrs.wall_row_stride + m * nbrs.wall_slot_stride] = b
+                if m < nbrs.wall_slots:
+                    nbrs.wall_index[k * nbrs.wall_row_stride + m * nbrs.wall_slot_stride] = b
                 m += 1
     nbrs.wall_count[k] = m
-    nbrs.wall_row[k] = row
     record_count(totals, 0, c)
     record_count(totals, 1, m)
     record_count(totals, 3, c)
     record_count(totals, 4, m)
-    if c > nbrs.slots or m > nbrs.wall_slots or row >= nbrs.wall_rows:
+    if c > nbrs.slots or m > nbrs.wall_slots:
         totals[2] = 1  # sticky until the driver clears it
     if k == 0:
         motion[TRAVEL] = 0.0
@@ -285,34 +268,29 @@ class NeighborSearch:
             self.grid.reserve(max(capacity, 1))
             self.order = wp.zeros(capacity, dtype=int)
             self.new_index = wp.zeros(capacity, dtype=int)
-            self.totals = wp.zeros(8, dtype=int)  # see fill_lists; [5]: stale lists were used
-            self.pool = wp.zeros(1, dtype=int)  # wall pool rows taken by the build
+            self.totals = wp.zeros(6, dtype=int)  # see fill_lists; [5]: stale lists were used
             self.motion = wp.array([0.0, 0.5 * SKIN * support_radius, wall_speed], dtype=float)
             self.stale = wp.ones(1, dtype=int)
             self.view = Neighbors()
             self.view.count = wp.zeros(capacity, dtype=int)
             self.view.wall_count = wp.zeros(capacity, dtype=int)
-            self.view.wall_row = wp.full(capacity, -1, dtype=int)
             self.view.period = wp.vec3(*layout.period)
             self.view.inv_period = wp.vec3(*(1.0 / p if p > 0.0 else 0.0 for p in layout.period))
             self.view.half = int(self.half)
-        self._allocate((slots_for(lattice), slots_for(lattice), max(capacity, 1)))
+        self._allocate(slots_for(lattice), slots_for(lattice))
 
-    def _allocate(self, sizes: tuple[int, int, int]) -> None:
-        """Lists of (fluid slots, wall slots, wall pool rows)."""
-        v = self.view
-        slots, wall_slots, v.wall_rows = sizes
-        for prefix, count, rows in (("", slots, max(self.capacity, 1)), ("wall_", wall_slots, v.wall_rows)):
-            setattr(v, prefix + "index", wp.zeros(rows * count, dtype=int, device=self.device))
+    def _allocate(self, slots: int, wall_slots: int) -> None:
+        v, n = self.view, max(self.capacity, 1)
+        for prefix, count in (("", slots), ("wall_", wall_slots)):
+            setattr(v, prefix + "index", wp.zeros(n * count, dtype=int, device=self.device))
             setattr(v, prefix + "slots", count)
             rows_contiguous = not wp.get_device(self.device).is_cuda
             setattr(v, prefix + "row_stride", count if rows_contiguous else 1)
-            setattr(v, prefix + "slot_stride", 1 if rows_contiguous else rows)
+            setattr(v, prefix + "slot_stride", 1 if rows_contiguous else n)
 
     @property
-    def sizes(self) -> tuple[int, int, int]:
-        """(fluid slots, wall slots, wall pool rows)."""
-        return self.view.slots, self.view.wall_slots, self.view.wall_rows
+    def slots(self) -> tuple[int, int]:
+        return self.view.slots, self.view.wall_slots
 
     def build(self, x: wp.array, n: int, wall_grid: int, wall_x: wp.array | None) -> None:
         """Bucket x[:n], write the cell order to ``order`` and the lists in that order's rows
@@ -321,25 +299,22 @@ class NeighborSearch:
             self.grid.build(x[:n], self.layout.cell_width)
             wp.launch(invert_order, n, inputs=(self.grid.id,), outputs=(self.order, self.new_index))
             self.totals[:2].zero_()
-            self.totals[6:7].zero_()
-            self.pool.zero_()
             wp.launch(
                 fill_lists,
                 n,
                 inputs=(self.grid.id, wall_grid, x, wall_x if wall_x is not None else x, self.radius, self.order,
                         self.new_index, self.view),
-                outputs=(self.totals, self.motion, self.stale, self.pool),
+                outputs=(self.totals, self.motion, self.stale),
             )  # fmt: skip
 
     def invalidate(self) -> None:
         """Ask for a rebuild at the next substep (particles were added, or the lists were resized)."""
         self.stale.fill_(1)
 
-    def most(self) -> tuple[int, int, int]:
-        """(fluid, wall) neighbours of the fullest row of the last build, and its rows with walls
-        (synchronises)."""
-        totals = self.totals.numpy()
-        return int(totals[0]), int(totals[1]), int(totals[6])
+    def most(self) -> tuple[int, int]:
+        """(fluid, wall) neighbours of the fullest row of the last build (synchronises)."""
+        fluid, wall = (int(t) for t in self.totals.numpy()[:2])
+        return fluid, wall
 
     def flags(self) -> tuple[bool, bool]:
         """(a build overflowed, a substep used stale lists) since :meth:`clear_overflow`."""
@@ -356,35 +331,32 @@ class NeighborSearch:
         )  # fmt: skip
 
     def clear_overflow(self) -> None:
-        self.totals[2:6].zero_()
-        self.totals[7:].zero_()
+        self.totals[2:].zero_()
 
-    def fit(self, most: tuple[int, int, int]) -> bool:
-        """Slots for rows of ``most`` neighbours and pool rows for ``most[2]`` rows with walls, with
-        headroom (a first build measured them); True if the lists were reallocated (and must be
-        built again; a captured graph that refers to them is stale)."""
+    def fit(self, most: tuple[int, int]) -> bool:
+        """Slots for rows of ``most`` neighbours with headroom (a first build measured them); True
+        if the lists were reallocated (and must be built again; a captured graph that refers to
+        them is stale)."""
         return self._resize(tuple(slots_for(m) for m in most))
 
     def grow_to_fit(self) -> None:
-        """After an overflowing chunk: more room for what did not fit in a build since
-        :meth:`clear_overflow` (fluid slots, wall slots, wall pool rows); the rest keeps its size."""
-        totals = self.totals.numpy()
-        most = (totals[3], totals[4], totals[7])
-        self._resize(tuple(slots_for(int(m)) if m > s else s for m, s in zip(most, self.sizes)))
+        """After an overflowing chunk: more slots for the list (fluid or wall) whose fullest row of
+        any build since :meth:`clear_overflow` did not fit; the other keeps its slots."""
+        most = (int(t) for t in self.totals.numpy()[3:5])
+        self._resize(tuple(slots_for(m) if m > s else s for m, s in zip(most, self.slots)))
 
-    def _resize(self, sizes: tuple[int, int, int]) -> bool:
-        if sizes == self.sizes:
+    def _resize(self, slots: tuple[int, int]) -> bool:
+        if slots == self.slots:
             return False
-        self._allocate(sizes)
+        self._allocate(*slots)
         self.invalidate()
         return True
 
     def nbytes_per_particle(self) -> float:
-        """Device bytes per particle: the fluid lists' slots, the wall pool over the capacity, five
-        int32 rows (counts, pool row, cell order and its inverse) and the hash grid's point arrays
-        (cells and ids, each 2 × 1.5 rows a point: Warp's ``hash_grid_reserve``)."""
-        v = self.view
-        return 4.0 * (v.slots + 5) + 4.0 * v.wall_slots * v.wall_rows / max(self.capacity, 1) + 24.0
+        """Device bytes per particle: the lists' slots, four int32 rows (counts, cell order and its
+        inverse) and the hash grid's point arrays (cells and ids, each 2 × 1.5 rows a point: Warp's
+        ``hash_grid_reserve``)."""
+        return 4.0 * (sum(self.slots) + 4) + 24.0
 
 
 def slots_for(neighbours: int) -> int:
