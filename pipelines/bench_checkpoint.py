@@ -35,7 +35,7 @@ def main() -> None:
     for side in args.sides:
         sim = build_solver(cube_scene(side, True, False, args.device))
         monitor = HealthMonitor(sim)
-        sim._set_end(1.0e9)  # no frame end within the timed substeps
+        sim.set_frame_end(1.0e9)  # no frame end within the timed substeps
         sim.run_chunk(args.substeps)  # compiles, captures
         wp.synchronize_device(sim.device)
         start = time.perf_counter()

@@ -365,6 +365,7 @@ def relative(a: wp.array, b: wp.array) -> float:
 
 def bench_side(side: int, lanes_list: list[int], device: str) -> None:
     sim = build_solver(cube_scene(side, True, False, device))
+    sim.set_frame_end(1.0e9)
     sim.run_chunk(16)
     dev, st, nb, walls = sim.device, sim.state, sim.neighbors, sim.walls
     n, h, m = st.count, sim.params.support_radius, sim.params.mass

@@ -130,6 +130,7 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
     ref = None
     for label, walls, tension in (("free", False, False), ("box", True, False), ("box+tension", True, True)):
         solver = build_solver(cube_scene(side, walls, tension, device))
+        solver.set_frame_end(1.0e9)  # substeps advance the clock: the cube falls and settles
         if ref is None:
             h = solver.params.support_radius
             ref = ReferenceSPH(solver.field("position"), h, solver.device)
@@ -159,6 +160,8 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
                 "ratio": ours_s / ref_s,
                 "bytes_per_particle": round(solver.nbytes_per_particle()),
                 "substeps_per_list_build": solver.cadence if solver.device.is_cuda else None,
+                "substeps": solver.steps,
+                "simulated_s": solver.time,
             }
         )
     return rows

@@ -25,6 +25,7 @@ def main() -> None:
     wp.config.log_level = 30
     solver = build_solver(cube_scene(args.side, True, args.tension, args.device))
     solver.graphs = False  # per-kernel timing needs plain launches
+    solver.set_frame_end(1.0e9)  # substeps advance the clock
     solver.run_chunk(args.substeps)
     wp.synchronize_device(solver.device)
     wp.timing_begin(cuda_filter=wp.TIMING_ALL)

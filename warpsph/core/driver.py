@@ -148,7 +148,7 @@ class Simulation:
     # -- substeps ----------------------------------------------------------------------------
     def substep(self, frame_end: float) -> None:
         """One step, its Δt limited so that the clock does not pass ``frame_end`` (s)."""
-        self._set_end(frame_end)
+        self.set_frame_end(frame_end)
         self.run_chunk(1)
 
     def run_chunk(self, substeps: int) -> None:
@@ -214,8 +214,10 @@ class Simulation:
         self.neighbors.build(self.state.x, self.state.count, wall_grid, wall_x)
         self.state.reorder(self.neighbors.order)
 
-    def _set_end(self, frame_end: float) -> None:
-        """clock[2] = frame_end (s), written alone: no read of the clock, so no synchronisation."""
+    def set_frame_end(self, frame_end: float) -> None:
+        """clock[2] = frame_end (s), the time substeps stop at (a substep's Δt is cut to reach it; at
+        it, Δt is 0, and on the CPU a chunk stops), written alone: no read of the clock, so no
+        synchronisation. ``advance_to`` and ``substep`` set it; a caller of ``run_chunk`` must."""
         end = wp.array([frame_end], dtype=wp.float64, device=self.device)
         wp.copy(self.clock, end, dest_offset=2, count=1)
 
@@ -311,7 +313,7 @@ class Simulation:
             if self.state.count == 0:  # nothing to simulate until the first layer appears
                 self.clock.assign(np.array([target, 0.0, target, 0.0]))
                 continue
-            self._set_end(target)
+            self.set_frame_end(target)
             self.run_chunk(min(MAX_CHUNK, max(1, math.ceil((target - t) / self._last_dt * (1.0 - 1e-9)))))
             if check is not None:
                 check()
