@@ -131,6 +131,7 @@ def density_unroll2(
     m: float,
     out: wp.array(dtype=float),
 ):
+    """ρ_i (kg/m³) from the lists, two neighbours' positions loaded before either is used."""
     i = wp.tid()
     xi = x[i]
     rho = m * spiky(0.0, h)
@@ -162,6 +163,7 @@ def density_query(
     m: float,
     out: wp.array(dtype=float),
 ):
+    """ρ_i (kg/m³) from Warp's hash-grid query over the sorted rows (no lists)."""
     i = wp.tid()
     xi = x[i]
     rho = m * spiky(0.0, h)
@@ -184,6 +186,7 @@ def force_query(
     m: float,
     out: wp.array(dtype=wp.vec3),
 ):
+    """The pressure + viscosity acceleration of ``force_lanes`` (m/s²) from the hash-grid query."""
     i = wp.tid()
     xi = x[i]
     vi = v[i]
@@ -220,6 +223,7 @@ def make_keys(
     keys: wp.array(dtype=int),
     ids: wp.array(dtype=int),
 ):
+    """Each point's cell key (x fastest) in a table of ``dims`` cells of width 1/inv_w (m), and its row."""
     k = wp.tid()
     c = cell_of(x[k], lo, inv_w, dims)
     keys[k] = (c[2] * dims[1] + c[1]) * dims[0] + c[0]
@@ -228,6 +232,7 @@ def make_keys(
 
 @wp.kernel(enable_backward=False)
 def gather_vec(order: wp.array(dtype=int), src: wp.array(dtype=wp.vec3), out: wp.array(dtype=wp.vec3)):
+    """out[k] ← src[order[k]]."""
     k = wp.tid()
     out[k] = src[order[k]]
 
@@ -257,6 +262,7 @@ def density_ranges(
     m: float,
     out: wp.array(dtype=float),
 ):
+    """ρ_i (kg/m³) over the rows of cells within ``reach`` cells of i's (each x-row one range)."""
     i = wp.tid()
     xi = x[i]
     key = keys[i]
@@ -287,6 +293,7 @@ def to_int16(
     count16: wp.array(dtype=int),
     escapes: wp.array(dtype=int),
 ):
+    """The lists as int16 differences from the previous row (the first from k itself)."""
     k = wp.tid()
     prev = k
     c = int(0)
@@ -323,6 +330,7 @@ def density_int16(
     m: float,
     out: wp.array(dtype=float),
 ):
+    """ρ_i (kg/m³) from the int16 difference lists (fluid) and the library's wall lists."""
     i = wp.tid()
     xi = x[i]
     rho = m * spiky(0.0, h)
