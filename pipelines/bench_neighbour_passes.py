@@ -21,7 +21,10 @@ import warp as wp
 
 from pipelines.bench_wcsph import cube_scene
 from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor, separation, wall_count, wall_neighbor
-from warpsph.kernels import spiky, spiky_gradient
+from warpsph.core.state import gather
+from warpsph.forces.pressure import pressure_acceleration
+from warpsph.forces.viscosity_mueller2003 import viscosity_acceleration
+from warpsph.kernels import spiky, spiky_gradient, viscosity_laplacian
 from warpsph.run import build_solver
 
 
@@ -35,6 +38,34 @@ return x;
 """
 )
 def shfl_xor(x: float, lane_mask: int) -> float: ...
+
+
+VISCOSITY = wp.constant(1.0e-3)  # Pa s, the benchmark scene's
+
+
+@wp.func
+def pair_acceleration(d: wp.vec3, h: float, m: float, p_i: float, rho_i: float, v_i: wp.vec3, p_j: float,
+                      rho_j: float, v_j: wp.vec3):  # fmt: skip
+    """The force pass's pair term (m/s²): the library's symmetric pressure and Müller viscosity
+    (zero beyond h)."""
+    r = wp.length(d)
+    if r >= h:
+        return wp.vec3(0.0)
+    grad_w = spiky_gradient(d, r, h)
+    return pressure_acceleration(m, p_i, rho_i, p_j, rho_j, grad_w) + viscosity_acceleration(
+        VISCOSITY, m, rho_i, rho_j, v_i, v_j, viscosity_laplacian(r, h)
+    )
+
+
+@wp.func
+def wall_density(nbrs: Neighbors, i: int, first: int, stride: int, xi: wp.vec3, wall_x: wp.array(dtype=wp.vec3),
+                 psi: wp.array(dtype=float), h: float):  # fmt: skip
+    """Σ_b Ψ_b W_ib (kg/m³) over row i's listed wall neighbours first, first + stride, …"""
+    rho = float(0.0)
+    for s in range(first, wall_count(nbrs, i), stride):
+        b = wall_neighbor(nbrs, i, s)
+        rho += psi[b] * spiky(wp.length(separation(nbrs, xi, wall_x[b])), h)
+    return rho
 
 
 def density_lanes(lanes: int) -> wp.Kernel:
@@ -62,10 +93,7 @@ def density_lanes(lanes: int) -> wp.Kernel:
                 j = fluid_neighbor(nbrs, i, s)
                 d = separation(nbrs, xi, x[j])
                 rho += m * spiky(wp.length(d), h)
-            for s in range(lane, wall_count(nbrs, i), wp.static(lanes)):
-                b = wall_neighbor(nbrs, i, s)
-                d = separation(nbrs, xi, wall_x[b])
-                rho += psi[b] * spiky(wp.length(d), h)
+            rho += wall_density(nbrs, i, lane, wp.static(lanes), xi, wall_x, psi, h)
         for o in range(wp.static(levels)):
             rho += shfl_xor(rho, wp.static(lanes) >> (o + 1))
         if i < n and lane == 0:
@@ -75,7 +103,8 @@ def density_lanes(lanes: int) -> wp.Kernel:
 
 
 def force_lanes(lanes: int) -> wp.Kernel:
-    """A pressure + viscosity acceleration (m/s²) from fluid neighbours, ``lanes`` threads a particle."""
+    """The pressure + viscosity acceleration (m/s², ``pair_acceleration``) from fluid neighbours,
+    ``lanes`` threads a particle."""
     levels = lanes.bit_length() - 1
 
     @wp.kernel(enable_backward=False, module="unique")
@@ -101,13 +130,7 @@ def force_lanes(lanes: int) -> wp.Kernel:
             pi = p[i]
             for s in range(lane, fluid_count(nbrs, i), wp.static(lanes)):
                 j = fluid_neighbor(nbrs, i, s)
-                d = separation(nbrs, xi, x[j])
-                r2 = wp.dot(d, d)
-                if r2 < h * h:
-                    r = wp.sqrt(r2)
-                    rj = rho[j]
-                    g = spiky_gradient(d, r, h)
-                    a += -m * (pi / (ri * ri) + p[j] / (rj * rj)) * g + 1e-3 * m / rj * (v[j] - vi) * (h - r)
+                a += pair_acceleration(separation(nbrs, xi, x[j]), h, m, pi, ri, vi, p[j], rho[j], v[j])
         ax = a[0]
         ay = a[1]
         az = a[2]
@@ -146,10 +169,7 @@ def density_unroll2(
         s += 2
     if s < c:
         rho += m * spiky(wp.length(separation(nbrs, xi, x[fluid_neighbor(nbrs, i, s)])), h)
-    for s2 in range(wall_count(nbrs, i)):
-        b = wall_neighbor(nbrs, i, s2)
-        rho += psi[b] * spiky(wp.length(separation(nbrs, xi, wall_x[b])), h)
-    out[i] = rho
+    out[i] = rho + wall_density(nbrs, i, 0, 1, xi, wall_x, psi, h)
 
 
 @wp.kernel(enable_backward=False)
@@ -194,13 +214,8 @@ def force_query(
     pi = p[i]
     a = wp.vec3(0.0)
     for j in wp.hash_grid_query(grid, xi, h):
-        d = xi - x[j]
-        r2 = wp.dot(d, d)
-        if j != i and r2 < h * h:
-            r = wp.sqrt(r2)
-            rj = rho[j]
-            g = spiky_gradient(d, r, h)
-            a += -m * (pi / (ri * ri) + p[j] / (rj * rj)) * g + 1e-3 * m / rj * (v[j] - vi) * (h - r)
+        if j != i:
+            a += pair_acceleration(xi - x[j], h, m, pi, ri, vi, p[j], rho[j], v[j])
     out[i] = a
 
 
@@ -228,13 +243,6 @@ def make_keys(
     c = cell_of(x[k], lo, inv_w, dims)
     keys[k] = (c[2] * dims[1] + c[1]) * dims[0] + c[0]
     ids[k] = k
-
-
-@wp.kernel(enable_backward=False)
-def gather_vec(order: wp.array(dtype=int), src: wp.array(dtype=wp.vec3), out: wp.array(dtype=wp.vec3)):
-    """out[k] ← src[order[k]]."""
-    k = wp.tid()
-    out[k] = src[order[k]]
 
 
 @wp.kernel(enable_backward=False)
@@ -349,11 +357,7 @@ def density_int16(
             s += 1
         d = separation(nbrs, xi, x[j])
         rho += m * spiky(wp.length(d), h)
-    for s2 in range(wall_count(nbrs, i)):
-        b = wall_neighbor(nbrs, i, s2)
-        d = separation(nbrs, xi, wall_x[b])
-        rho += psi[b] * spiky(wp.length(d), h)
-    out[i] = rho
+    out[i] = rho + wall_density(nbrs, i, 0, 1, xi, wall_x, psi, h)
 
 
 def seconds(kernel: wp.Kernel, dim: int, inputs: tuple, device, reps: int = 30) -> float:
@@ -416,7 +420,7 @@ def bench_ranges(x: wp.array, n: int, h: float, m: float, ref: wp.array, dev) ->
         dimv = wp.vec3i(*dims.tolist())
         wp.launch(make_keys, n, inputs=(x, wp.vec3(*lo.tolist()), 1.0 / width, dimv, keys, ids), device=dev)
         wp.utils.radix_sort_pairs(keys, ids, n)
-        wp.launch(gather_vec, n, inputs=(ids, x, ordered), device=dev)
+        wp.launch(gather, n, inputs=(ids, x, ordered), device=dev)
         wp.launch(first_rows, n, inputs=(keys, n, cells, first), device=dev)
         tr = seconds(density_ranges, n, (ordered, keys, first, dimv, reach, h, m, out), dev)
         got = np.empty(n)

@@ -16,6 +16,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.config import Scene
+from warpsph.core.neighbors import GRID_POINT_BYTES
 from warpsph.geometry import box_lattice
 from warpsph.shapes import ContainerGeometry, Shape, container_distance, in_wall, outward_normal
 
@@ -166,9 +167,8 @@ class Walls:
         return len(self.x)
 
     def nbytes(self) -> int:
-        """Device bytes of the wall particles: x, v, Ψ, the sums and the hash grid's point arrays
-        (24 B a point, see :meth:`NeighborSearch.nbytes_per_particle`)."""
-        return sum(a.capacity for a in (self.x, self.v, self.psi, self.sums)) + 24 * len(self)
+        """Device bytes of the wall particles: x, v, Ψ, the sums and the hash grid's point arrays."""
+        return sum(a.capacity for a in (self.x, self.v, self.psi, self.sums)) + GRID_POINT_BYTES * len(self)
 
     def move_gates(self, clock: wp.array) -> None:
         """Place the gates at the clock's time (the neighbour lists' skin covers their motion)."""

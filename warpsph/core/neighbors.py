@@ -35,6 +35,9 @@ from warpsph.timestep import MAX_SPEED2
 HASH_GRID_DIM = 128  # buckets along a non-periodic axis
 LIST_HEADROOM = 1.25  # list slots over the fullest row measured
 SKIN = 0.1  # list radius h (1 + SKIN)
+# device bytes a hash grid keeps per point: cells and ids, each 2 × 1.5 int32 rows a point (Warp's
+# hash_grid_reserve: a radix sort's double buffer, 1.5 × the points reserved)
+GRID_POINT_BYTES = 24
 TRAVEL, HALF_SKIN, WALL_SPEED = 0, 1, 2  # slots of NeighborSearch.motion
 
 
@@ -354,9 +357,8 @@ class NeighborSearch:
 
     def nbytes_per_particle(self) -> float:
         """Device bytes per particle: the lists' slots, four int32 rows (counts, cell order and its
-        inverse) and the hash grid's point arrays (cells and ids, each 2 × 1.5 rows a point: Warp's
-        ``hash_grid_reserve``)."""
-        return 4.0 * (sum(self.slots) + 4) + 24.0
+        inverse) and the hash grid's point arrays (``GRID_POINT_BYTES``)."""
+        return 4.0 * (sum(self.slots) + 4) + GRID_POINT_BYTES
 
 
 def slots_for(neighbours: int) -> int:
