@@ -38,7 +38,7 @@ def centre_row(x: np.ndarray) -> int:
     return int(np.argmin(np.linalg.norm(x - x.mean(axis=0), axis=1)))
 
 
-def test_factor_alpha_of_an_interior_lattice_particle_matches_eq_9_by_hand():
+def test_factor_alpha_of_an_interior_lattice_particle_matches_eq_9_by_hand(lists_kind):
     """Inside a full lattice Σ_j m∇W_ij = 0, so α = 1/(m² Σ_j |∇W_ij|²), |∇W| = 45/(πh⁶)(h − r)²
     (spiky) times the lattice gradient correction."""
     solver = fresh(build_solver(scene_from_dict(cube_scene(9))))
@@ -67,7 +67,7 @@ def density_rate(solver) -> np.ndarray:
     return p.mass * np.einsum("ijk,ijk->i", v[:, None, :] - v[None, :, :], grad)
 
 
-def test_divergence_solve_removes_a_compressing_velocity_field():
+def test_divergence_solve_removes_a_compressing_velocity_field(lists_kind):
     """A cube squeezed uniformly, v = −ε (x − c): after the divergence-free solve the interior's
     density rate is gone to within the solve's tolerance, and v changed by what the rate asks."""
     solver = fresh(

@@ -163,13 +163,17 @@ def test_periodic_slab_front_within_two_percent_of_the_walled_slab():
 
 
 @pytest.mark.parametrize("ramp", [False, True])
-def test_wall_forces_from_the_lists_equal_a_full_wall_pass(ramp):
-    """Accelerations against numpy over every wall particle (Adami 2012 pressure extrapolated from
-    all fluid, the symmetric pressure force against all walls); halfway through a gravity ramp, the
-    walls' extrapolated pressure feels the same half gravity as the fluid."""
+def test_wall_forces_from_the_lists_equal_a_full_wall_pass(ramp, lists_kind):
+    """Densities and accelerations against numpy over every particle and every wall particle
+    (Adami 2012 pressure extrapolated from all fluid, the symmetric pressure force against all
+    walls); halfway through a gravity ramp, the walls' extrapolated pressure feels the same half
+    gravity as the fluid."""
     scene = box_scene(jitter=0.2, block_max=(0.06, 0.06, 0.06), gravity_ramp_time=0.5 if ramp else 0.0)
     sim = build_solver(scene)  # sizes the lists
     sim._rebuild()  # builds them and gathers the state in their order
+    assert sim.neighbors.half == (lists_kind == "half")
+    if lists_kind == "full":
+        assert set(np.unique(sim.neighbors.view.count.numpy()[: sim.count] % 2)) == {0, 1}
     if ramp:
         sim.clock.assign(np.array([0.25, 0.0, 1.0]))  # g(T/2) = ½ g (Adami 2012 §6.1)
     sim.scheme.accelerations(sim)

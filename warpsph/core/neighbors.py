@@ -251,6 +251,11 @@ class NeighborSearch:
     with the distance travelled since they were built (``motion`` = travel, s/2, fastest gate
     speed; m, m, m/s) and the flag that asks for a rebuild (``stale``, set at the start)."""
 
+    # On the CPU, whose Warp back end runs a kernel's threads in order, each fluid pair is listed
+    # once; the schemes' kernels read this to compute a pair once (``half``). False lists every
+    # pair both ways there too, as on a GPU: the tests run a GPU's passes on the CPU so.
+    HALF_ON_CPU = True
+
     def __init__(
         self,
         layout: GridLayout,
@@ -261,9 +266,7 @@ class NeighborSearch:
         spacing: float | None = None,
     ):
         self.layout, self.h, self.device, self.capacity = layout, support_radius, device, capacity
-        # On the CPU, whose Warp back end runs a kernel's threads in order, each fluid pair is
-        # listed once; the schemes' kernels read this to compute a pair once (``half``).
-        self.half = not wp.get_device(device).is_cuda
+        self.half = self.HALF_ON_CPU and not wp.get_device(device).is_cuda
         self.radius = support_radius * (1.0 + SKIN)
         lattice = lattice_neighbours(spacing or 0.5 * support_radius, self.radius)
         with wp.ScopedDevice(device):
