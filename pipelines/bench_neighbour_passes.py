@@ -173,6 +173,43 @@ def density_unroll2(
 
 
 @wp.kernel(enable_backward=False)
+def force_unroll2(
+    nbrs: Neighbors,
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    rho: wp.array(dtype=float),
+    p: wp.array(dtype=float),
+    h: float,
+    m: float,
+    out: wp.array(dtype=wp.vec3),
+):
+    """The acceleration of ``force_lanes`` (m/s²), two neighbours' x, v, ρ and p loaded before either
+    is used (past an odd row's end, its last neighbour again, weighed 0)."""
+    i = wp.tid()
+    xi = x[i]
+    vi = v[i]
+    ri = rho[i]
+    pi = p[i]
+    a = wp.vec3(0.0)
+    c = fluid_count(nbrs, i)
+    for s in range(0, c, 2):
+        j0 = fluid_neighbor(nbrs, i, s)
+        j1 = fluid_neighbor(nbrs, i, wp.min(s + 1, c - 1))
+        x0 = x[j0]
+        x1 = x[j1]
+        v0 = v[j0]
+        v1 = v[j1]
+        r0 = rho[j0]
+        r1 = rho[j1]
+        p0 = p[j0]
+        p1 = p[j1]
+        a += pair_acceleration(separation(nbrs, xi, x0), h, m, pi, ri, vi, p0, r0, v0)
+        if s + 1 < c:
+            a += pair_acceleration(separation(nbrs, xi, x1), h, m, pi, ri, vi, p1, r1, v1)
+    out[i] = a
+
+
+@wp.kernel(enable_backward=False)
 def density_query(
     grid: wp.uint64,
     wall_grid: wp.uint64,
@@ -393,7 +430,9 @@ def bench_side(side: int, lanes_list: list[int], device: str) -> None:
         print(f"  lists, lanes {lanes}: density {td * ns:.3f} ns/particle, force {tf * ns:.3f} "
               f"(differ from lanes 1 by {relative(rho, ref):.1e}, {relative(acc, fref):.1e})")  # fmt: skip
     tu = seconds(density_unroll2, n, (nb.view, st.x, walls.x, walls.psi, h, m, out), dev)
-    print(f"  lists, unroll 2: density {tu * ns:.3f} ns/particle ({relative(out, ref):.1e})")
+    tf = seconds(force_unroll2, n, (nb.view, st.x, st.v, st.density, st.pressure, h, m, fout), dev)
+    print(f"  lists, unroll 2: density {tu * ns:.3f} ns/particle ({relative(out, ref):.1e}), force {tf * ns:.3f} "
+          f"({relative(fout, fref):.1e})")  # fmt: skip
     for fraction in (1.0, 0.5):  # Warp's hash-grid query over the sorted rows, cells h or h/2 wide
         grid = wp.HashGrid(128, 128, 128, device=dev)
         grid.reserve(n)
