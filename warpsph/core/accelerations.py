@@ -11,7 +11,14 @@ import functools
 
 import warp as wp
 
-from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor, separation, wall_count, wall_neighbor
+from warpsph.core.neighbors import (
+    Neighbors,
+    fluid_count,
+    fluid_neighbor_pair,
+    separation,
+    wall_count,
+    wall_neighbor,
+)
 from warpsph.core.terms import SphParams, Terms, ramped_gravity, record_max
 from warpsph.forces.artificial_viscosity_monaghan1992 import artificial_viscosity_acceleration
 from warpsph.forces.pressure import pressure_acceleration
@@ -42,14 +49,23 @@ def normals_kernel(half: bool) -> wp.Kernel:
         n = wp.vec3(0.0)
         if wp.static(half):
             n = normal[i]
-        for s in range(fluid_count(nbrs, i)):
-            j = fluid_neighbor(nbrs, i, s)
-            d = separation(nbrs, xi, x[j])
-            r2 = wp.dot(d, d)
-            if r2 < h * h:
-                n += surface_normal_term(d, r2, h, params.mass, density[j])
-                if wp.static(half):
-                    wp.atomic_add(normal, j, surface_normal_term(-d, r2, h, params.mass, density[i]))
+        c = fluid_count(nbrs, i)
+        for s in range(0, c, 2):  # two neighbours a turn, both read before either is used (zero beyond h)
+            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
+            x0 = x[j0]
+            x1 = x[j1]
+            rho0 = density[j0]
+            rho1 = density[j1]
+            d0 = separation(nbrs, xi, x0)
+            d1 = separation(nbrs, xi, x1)
+            r0 = wp.dot(d0, d0)
+            r1 = wp.dot(d1, d1)
+            n += surface_normal_term(d0, r0, h, params.mass, rho0) + w1 * surface_normal_term(
+                d1, r1, h, params.mass, rho1
+            )
+            if wp.static(half):
+                wp.atomic_add(normal, j0, surface_normal_term(-d0, r0, h, params.mass, density[i]))
+                wp.atomic_add(normal, j1, w1 * surface_normal_term(-d1, r1, h, params.mass, density[i]))
         normal[i] = n
 
     return surface_normals
@@ -72,6 +88,39 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
         terms.surface_only,
     )
     boundary, friction = terms.boundary, terms.wall_friction
+
+    @wp.func
+    def pair_acceleration(
+        d: wp.vec3, params: SphParams, v_i: wp.vec3, rho_i: float, p_i: float, n_i: wp.vec3, surface_i: bool,
+        v_j: wp.vec3, rho_j: float, p_j: float, n_j: wp.vec3,
+    ):  # fmt: skip
+        """a_ij (m/s²), fluid neighbour j's terms at x_i − x_j = d (m); zero beyond h."""
+        h = params.support_radius
+        r2 = wp.dot(d, d)
+        f = wp.vec3(0.0)
+        if r2 < h * h:
+            r = wp.sqrt(r2)
+            grad_w = params.gradient_scale * spiky_gradient(d, r, h)
+            if wp.static(with_pressure):
+                f += pressure_acceleration(params.mass, p_i, rho_i, p_j, rho_j, grad_w)
+            if wp.static(viscous):
+                f += viscosity_acceleration(
+                    params.viscosity, params.mass, rho_i, rho_j, v_i, v_j, viscosity_laplacian(r, h)
+                )
+            if wp.static(artificial):
+                f += artificial_viscosity_acceleration(
+                    params.artificial_viscosity, params.sound_speed, 0.5 * h,
+                    params.mass, rho_i, rho_j, d, v_i - v_j, grad_w,
+                )  # fmt: skip
+            if wp.static(tension):
+                # a pair acts when either particle is at the surface (|n| > l, Wang 2023): the
+                # same test from both sides, so the pair forces stay opposite (momentum kept)
+                if surface_i or wp.length(n_j) > params.surface_threshold:
+                    f += surface_tension_acceleration(
+                        params.surface_tension, params.rest_density, params.mass,
+                        rho_i, rho_j, d, r, n_i, n_j, h,
+                    )  # fmt: skip
+        return f
 
     @wp.kernel(enable_backward=False, module="unique")
     def accelerations(
@@ -107,39 +156,33 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
             n_i = normal[i]
             if wp.static(surface_only):
                 surface_i = wp.length(n_i) > params.surface_threshold
-        for s in range(fluid_count(nbrs, i)):
-            j = fluid_neighbor(nbrs, i, s)
-            d = separation(nbrs, xi, x[j])
-            r2 = wp.dot(d, d)
-            if r2 < h * h:
-                r = wp.sqrt(r2)
-                rho_j = density[j]
-                v_j = v[j]
-                grad_w = params.gradient_scale * spiky_gradient(d, r, h)
-                f = wp.vec3(0.0)  # the pair's a_ij
-                if wp.static(with_pressure):
-                    f += pressure_acceleration(params.mass, p_i, rho_i, pressure[j], rho_j, grad_w)
-                if wp.static(viscous):
-                    f += viscosity_acceleration(
-                        params.viscosity, params.mass, rho_i, rho_j, vi, v_j, viscosity_laplacian(r, h)
-                    )
-                if wp.static(artificial):
-                    f += artificial_viscosity_acceleration(
-                        params.artificial_viscosity, params.sound_speed, 0.5 * h,
-                        params.mass, rho_i, rho_j, d, vi - v_j, grad_w,
-                    )  # fmt: skip
-                if wp.static(tension):
-                    n_j = normal[j]
-                    # a pair acts when either particle is at the surface (|n| > l, Wang 2023): the
-                    # same test from both sides, so the pair forces stay opposite (momentum kept)
-                    if surface_i or wp.length(n_j) > params.surface_threshold:
-                        f += surface_tension_acceleration(
-                            params.surface_tension, params.rest_density, params.mass,
-                            rho_i, rho_j, d, r, n_i, n_j, h,
-                        )  # fmt: skip
-                a += f
-                if wp.static(half):
-                    wp.atomic_sub(accel, j, f)
+        c = fluid_count(nbrs, i)
+        for s in range(0, c, 2):  # two neighbours a turn, both read before either is used
+            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
+            x0 = x[j0]
+            x1 = x[j1]
+            v0 = v[j0]
+            v1 = v[j1]
+            rho0 = density[j0]
+            rho1 = density[j1]
+            p0 = float(0.0)
+            p1 = float(0.0)
+            if wp.static(with_pressure):
+                p0 = pressure[j0]
+                p1 = pressure[j1]
+            n0 = wp.vec3(0.0)
+            n1 = wp.vec3(0.0)
+            if wp.static(tension):
+                n0 = normal[j0]
+                n1 = normal[j1]
+            f0 = pair_acceleration(separation(nbrs, xi, x0), params, vi, rho_i, p_i, n_i, surface_i, v0, rho0, p0, n0)
+            f1 = w1 * pair_acceleration(
+                separation(nbrs, xi, x1), params, vi, rho_i, p_i, n_i, surface_i, v1, rho1, p1, n1
+            )
+            a += f0 + f1
+            if wp.static(half):
+                wp.atomic_sub(accel, j0, f0)
+                wp.atomic_sub(accel, j1, f1)
         if wp.static(boundary):
             for s in range(wall_count(nbrs, i)):
                 b = wall_neighbor(nbrs, i, s)

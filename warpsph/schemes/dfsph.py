@@ -42,7 +42,7 @@ import warp as wp
 
 from warpsph.config import DFSPHSolve
 from warpsph.core.accelerations import acceleration_kernel, normals_kernel
-from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor, separation, wall_count, wall_neighbor
+from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor_pair, separation, wall_count, wall_neighbor
 from warpsph.core.terms import SphParams, Terms
 from warpsph.kernels import spiky, spiky_gradient
 
@@ -59,6 +59,18 @@ ERROR_SLOTS = wp.constant(256)
 # per-solve totals on the device: iterations summed, most in one step, steps that hit the maximum,
 # steps solved, and the last mean error (kg/m³)
 ITERATIONS, MOST, AT_MAXIMUM, SOLVES = 0, 1, 2, 3
+
+
+@wp.func
+def spiky_gradient_at(d: wp.vec3, h: float):
+    """∇W_ij (m⁻⁴, spiky) at x_i − x_j = d (m); zero beyond h."""
+    return spiky_gradient(d, wp.length(d), h)
+
+
+@wp.func
+def rate_share(d: wp.vec3, u_ij: wp.vec3, m: float, gradient_scale: float, h: float):
+    """A fluid neighbour's share of Dρ_i/Dt (kg/m³/s): m u_ij·∇W_ij at x_i − x_j = d (m), u_i − u_j = u_ij (m/s)."""
+    return m * wp.dot(u_ij, gradient_scale * spiky_gradient_at(d, h))
 
 
 @functools.cache
@@ -97,23 +109,31 @@ def density_factor_kernel(boundary: bool, half: bool) -> wp.Kernel:
             grad = gradient_sum[i]
             squares = alpha[i]
             count = neighbours[i]
-        for s in range(fluid_count(nbrs, i)):
-            j = fluid_neighbor(nbrs, i, s)
-            d = separation(nbrs, xi, x[j])
-            r2 = wp.dot(d, d)
-            if r2 < h * h:
-                r = wp.sqrt(r2)
-                w = m * spiky(r, h)
-                g = m * params.gradient_scale * spiky_gradient(d, r, h)
-                rho += w
-                grad += g
-                squares += wp.dot(g, g)
-                count += 1
-                if wp.static(half):
-                    wp.atomic_add(density, j, w)
-                    wp.atomic_sub(gradient_sum, j, g)
-                    wp.atomic_add(alpha, j, wp.dot(g, g))
-                    wp.atomic_add(neighbours, j, 1)
+        c = fluid_count(nbrs, i)
+        for s in range(0, c, 2):  # two neighbours a turn, both read before either is used
+            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
+            x0 = x[j0]
+            x1 = x[j1]
+            for k in range(2):
+                j = j0
+                d = separation(nbrs, xi, x0)
+                if k == 1:
+                    j = j1
+                    d = separation(nbrs, xi, x1)
+                r2 = wp.dot(d, d)
+                if r2 < h * h and (k == 0 or w1 > 0.0):
+                    r = wp.sqrt(r2)
+                    w = m * spiky(r, h)
+                    g = m * params.gradient_scale * spiky_gradient(d, r, h)
+                    rho += w
+                    grad += g
+                    squares += wp.dot(g, g)
+                    count += 1
+                    if wp.static(half):
+                        wp.atomic_add(density, j, w)
+                        wp.atomic_sub(gradient_sum, j, g)
+                        wp.atomic_add(alpha, j, wp.dot(g, g))
+                        wp.atomic_add(neighbours, j, 1)
         if wp.static(boundary):
             walls = wp.vec3(0.0)
             flux = float(0.0)
@@ -188,16 +208,19 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
         rate = float(0.0)
         if wp.static(half):
             rate = delta[i]
-        for s in range(fluid_count(nbrs, i)):
-            j = fluid_neighbor(nbrs, i, s)
-            d = separation(nbrs, xi, x[j])
-            r2 = wp.dot(d, d)
-            if r2 < h * h:
-                grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
-                share = m * wp.dot(ui - (v[j] + c * accel[j]), grad_w)
-                rate += share
-                if wp.static(half):
-                    wp.atomic_add(delta, j, share)
+        count = fluid_count(nbrs, i)
+        for s in range(0, count, 2):  # two neighbours a turn, both read before either is used
+            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, count)
+            x0 = x[j0]
+            x1 = x[j1]
+            u0 = v[j0] + c * accel[j0]
+            u1 = v[j1] + c * accel[j1]
+            share0 = rate_share(separation(nbrs, xi, x0), ui - u0, m, params.gradient_scale, h)
+            share1 = w1 * rate_share(separation(nbrs, xi, x1), ui - u1, m, params.gradient_scale, h)
+            rate += share0 + share1
+            if wp.static(half):
+                wp.atomic_add(delta, j0, share0)
+                wp.atomic_add(delta, j1, share1)
         if wp.static(boundary):
             rate += wp.dot(ui, wall_gradient[i]) - wall_flux[i]
         # projected Jacobi: κ_i + δ_i = max(κ_i + e_i α_i (/Δt²), 0), so a warm start that was too
@@ -256,17 +279,20 @@ def pressure_change_kernel(boundary: bool, half: bool) -> wp.Kernel:
         ki = kappa[i]
         h, m = params.support_radius, params.mass
         change = wp.vec3(0.0)
-        for s in range(fluid_count(nbrs, i)):
-            j = fluid_neighbor(nbrs, i, s)
-            kj = kappa[j]
-            if ki != 0.0 or kj != 0.0:
-                d = separation(nbrs, xi, x[j])
-                r2 = wp.dot(d, d)
-                if r2 < h * h:
-                    f = m * (ki + kj) * params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
-                    change -= f
-                    if wp.static(half):
-                        wp.atomic_add(target, j, f)
+        c = fluid_count(nbrs, i)
+        for s in range(0, c, 2):  # two neighbours a turn, both read before either is used
+            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
+            k0 = kappa[j0]
+            k1 = w1 * kappa[j1]
+            if ki != 0.0 or k0 != 0.0 or k1 != 0.0:
+                x0 = x[j0]
+                x1 = x[j1]
+                f0 = m * (ki + k0) * params.gradient_scale * spiky_gradient_at(separation(nbrs, xi, x0), h)
+                f1 = w1 * m * (ki + k1) * params.gradient_scale * spiky_gradient_at(separation(nbrs, xi, x1), h)
+                change -= f0 + f1
+                if wp.static(half):
+                    wp.atomic_add(target, j0, f0)
+                    wp.atomic_add(target, j1, f1)
         if wp.static(boundary):
             change -= ki * wall_gradient[i]
         target[i] = target[i] + change

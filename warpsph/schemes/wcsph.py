@@ -13,7 +13,7 @@ import functools
 import warp as wp
 
 from warpsph.core.accelerations import acceleration_kernel, normals_kernel
-from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor, separation, wall_count, wall_neighbor
+from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor_pair, separation, wall_count, wall_neighbor
 from warpsph.core.terms import SphParams, Terms, ramped_gravity
 from warpsph.forces.boundary_adami2012 import wall_pressure_term
 from warpsph.forces.pressure import linear_pressure, tait_pressure
@@ -34,6 +34,15 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
     pair shares of earlier rows (each share is the same from both sides) until the row's own p.
     """
     tait, clamp, boundary, summation = terms.tait, terms.clamp_negative_pressure, terms.boundary, terms.summation
+
+    @wp.func
+    def density_share(d: wp.vec3, v_ij: wp.vec3, params: SphParams):
+        """A fluid neighbour's share of ρ_i (summation, kg/m³) or of Dρ_i/Dt (continuity, kg/m³/s)
+        at x_i − x_j = d (m), v_i − v_j = v_ij (m/s)."""
+        h = params.support_radius
+        if wp.static(summation):
+            return params.mass * spiky(wp.length(d), h)
+        return params.mass * wp.dot(v_ij, params.gradient_scale * spiky_gradient(d, wp.length(d), h))
 
     @wp.kernel(enable_backward=False, module="unique")
     def density_and_pressure(
@@ -58,17 +67,22 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
             rho = params.mass * spiky(0.0, h)
         if wp.static(half):
             rho += pressure[i]
-        for s in range(fluid_count(nbrs, i)):
-            j = fluid_neighbor(nbrs, i, s)
-            d = separation(nbrs, xi, x[j])
-            share = float(0.0)
-            if wp.static(summation):
-                share = params.mass * spiky(wp.length(d), h)
-            else:
-                share = params.mass * wp.dot(vi - v[j], params.gradient_scale * spiky_gradient(d, wp.length(d), h))
-            rho += share
+        c = fluid_count(nbrs, i)
+        for s in range(0, c, 2):  # two neighbours a turn, both read before either is used
+            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
+            x0 = x[j0]
+            x1 = x[j1]
+            v0 = vi
+            v1 = vi
+            if wp.static(not summation):
+                v0 = v[j0]
+                v1 = v[j1]
+            share0 = density_share(separation(nbrs, xi, x0), vi - v0, params)
+            share1 = w1 * density_share(separation(nbrs, xi, x1), vi - v1, params)
+            rho += share0 + share1
             if wp.static(half):
-                wp.atomic_add(pressure, j, share)
+                wp.atomic_add(pressure, j0, share0)
+                wp.atomic_add(pressure, j1, share1)
         if wp.static(boundary):
             for s in range(wall_count(nbrs, i)):
                 b = wall_neighbor(nbrs, i, s)
