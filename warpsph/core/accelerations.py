@@ -176,9 +176,11 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
                 n0 = normal[j0]
                 n1 = normal[j1]
             f0 = pair_acceleration(separation(nbrs, xi, x0), params, vi, rho_i, p_i, n_i, surface_i, v0, rho0, p0, n0)
-            f1 = w1 * pair_acceleration(
-                separation(nbrs, xi, x1), params, vi, rho_i, p_i, n_i, surface_i, v1, rho1, p1, n1
-            )
+            f1 = wp.vec3(0.0)
+            if w1 > 0.0:  # not past the row's end (whose wasted pair costs a CPU's half lists ~4 %)
+                f1 = pair_acceleration(
+                    separation(nbrs, xi, x1), params, vi, rho_i, p_i, n_i, surface_i, v1, rho1, p1, n1
+                )
             a += f0 + f1
             if wp.static(half):
                 wp.atomic_sub(accel, j0, f0)
