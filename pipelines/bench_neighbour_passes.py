@@ -20,7 +20,15 @@ import numpy as np
 import warp as wp
 
 from pipelines.bench_wcsph import cube_scene
-from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor, separation, wall_count, wall_neighbor
+from warpsph.core.neighbors import (
+    Neighbors,
+    fluid_count,
+    fluid_neighbor,
+    fluid_neighbor_pair,
+    separation,
+    wall_count,
+    wall_neighbor,
+)
 from warpsph.core.state import gather
 from warpsph.forces.pressure import pressure_acceleration
 from warpsph.forces.viscosity_mueller2003 import viscosity_acceleration
@@ -184,7 +192,7 @@ def force_unroll2(
     out: wp.array(dtype=wp.vec3),
 ):
     """The acceleration of ``force_lanes`` (m/s²), two neighbours' x, v, ρ and p loaded before either
-    is used (past an odd row's end, its last neighbour again, weighed 0)."""
+    is used (the library's ``fluid_neighbor_pair``)."""
     i = wp.tid()
     xi = x[i]
     vi = v[i]
@@ -193,8 +201,7 @@ def force_unroll2(
     a = wp.vec3(0.0)
     c = fluid_count(nbrs, i)
     for s in range(0, c, 2):
-        j0 = fluid_neighbor(nbrs, i, s)
-        j1 = fluid_neighbor(nbrs, i, wp.min(s + 1, c - 1))
+        j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
         x0 = x[j0]
         x1 = x[j1]
         v0 = v[j0]
@@ -204,7 +211,7 @@ def force_unroll2(
         p0 = p[j0]
         p1 = p[j1]
         a += pair_acceleration(separation(nbrs, xi, x0), h, m, pi, ri, vi, p0, r0, v0)
-        if s + 1 < c:
+        if w1 > 0.0:
             a += pair_acceleration(separation(nbrs, xi, x1), h, m, pi, ri, vi, p1, r1, v1)
     out[i] = a
 
