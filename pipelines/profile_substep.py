@@ -8,11 +8,30 @@ from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
+import time
 
 import warp as wp
 
 from pipelines.bench_wcsph import cube_scene
 from warpsph.run import build_solver
+
+
+@contextlib.contextmanager
+def host_timed_launches(totals: dict[str, float]):
+    """While open, ``wp.launch`` adds each launch's host milliseconds to ``totals[kernel key]``."""
+    launch = wp.launch
+
+    def timed(kernel, *args, **kwargs):
+        start = time.perf_counter()
+        launch(kernel, *args, **kwargs)
+        totals[kernel.key[:60]] += 1e3 * (time.perf_counter() - start)
+
+    wp.launch = timed
+    try:
+        yield
+    finally:
+        wp.launch = launch
 
 
 def main() -> None:
@@ -28,13 +47,20 @@ def main() -> None:
     solver.set_frame_end(1.0e9)  # substeps advance the clock
     solver.run_chunk(args.substeps)
     wp.synchronize_device(solver.device)
-    wp.timing_begin(cuda_filter=wp.TIMING_ALL)
-    solver.run_chunk(args.substeps)
-    wp.synchronize_device(solver.device)
-    results = wp.timing_end()
     totals: dict[str, float] = collections.defaultdict(float)
-    for r in results:
-        totals[r.name.split("(")[0][:60]] += r.elapsed
+    if solver.device.is_cuda:
+        wp.timing_begin(cuda_filter=wp.TIMING_ALL)
+        solver.run_chunk(args.substeps)
+        wp.synchronize_device(solver.device)
+        for r in wp.timing_end():
+            totals[r.name.split("(")[0][:60]] += r.elapsed
+    else:  # Warp's timing sees CUDA only; a CPU launch returns when its kernel is done
+        start = time.perf_counter()
+        with host_timed_launches(totals):
+            solver.run_chunk(args.substeps)
+        totals["everything else (hash grid build, sort, copies, host)"] = 1e3 * (time.perf_counter() - start) - sum(
+            totals.values()
+        )
     whole = sum(totals.values())
     print(
         f"{solver.device.name}: {solver.count:,} particles, {args.substeps} substeps, "

@@ -1,6 +1,12 @@
 """The benchmarks simulate what they time (not how fast: speed is measured in pipelines/)."""
 
-from pipelines.bench_wcsph import bench_size
+import collections
+
+import warp as wp
+
+from pipelines.bench_wcsph import bench_size, cube_scene
+from pipelines.profile_substep import host_timed_launches
+from warpsph.run import build_solver
 
 
 def test_the_substep_benchmark_advances_the_clock_in_every_case():
@@ -11,3 +17,17 @@ def test_the_substep_benchmark_advances_the_clock_in_every_case():
     for r in rows:
         assert r["substeps"] >= 3 * 4  # warm-up and two timed chunks
         assert r["simulated_s"] >= r["substeps"] * 1e-6  # Δt > 0 (at most 1e-4 s here)
+
+
+def test_the_substep_profile_times_every_kernel_of_a_cpu_chunk():
+    """On the CPU, where Warp's timing sees nothing, the profile times each launch on the host (it
+    printed 0.000 ms a substep before) and puts ``wp.launch`` back."""
+    launch = wp.launch
+    solver = build_solver(cube_scene(6, True, False, "cpu"))
+    solver.set_frame_end(1.0e9)
+    totals: dict[str, float] = collections.defaultdict(float)
+    with host_timed_launches(totals):
+        solver.run_chunk(4)
+    assert wp.launch is launch
+    assert {"density_and_pressure", "accelerations", "symplectic_euler"} <= {k.split("__")[-1] for k in totals}
+    assert all(ms > 0.0 for ms in totals.values())
