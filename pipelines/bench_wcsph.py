@@ -137,14 +137,16 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
             neighbors = mean_neighbors(solver.state.x, h)
             ref_s = timed(ref.substep, substeps, solver.device)
         chunk = min(MAX_CHUNK, substeps)
+
         # warm-up: compile, capture, and let the list cadence settle (it doubles every 4 clean chunks)
-        ours_s = timed(
-            lambda s=solver, k=chunk: s.run_chunk(k),
-            max(2, substeps // chunk),
-            solver.device,
-            chunk,
-            warmup=20 if solver.device.is_cuda else 1,
-        )
+        def run(s=solver, k=chunk):
+            s.run_chunk(k)
+
+        for _ in range(20 if solver.device.is_cuda else 1):
+            run()
+        before = (solver.redone_chunks, solver.graph_captures)
+        ours_s = timed(run, max(2, substeps // chunk), solver.device, chunk, warmup=0)
+        redone, captures = solver.redone_chunks - before[0], solver.graph_captures - before[1]
         rows.append(
             {
                 "device": solver.device.name,
@@ -160,6 +162,9 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
                 "ratio": ours_s / ref_s,
                 "bytes_per_particle": round(solver.nbytes_per_particle()),
                 "substeps_per_list_build": solver.cadence if solver.device.is_cuda else None,
+                # in the timed chunks: chunks run again (lists overflowed or stale), graphs captured
+                "chunks_redone": redone,
+                "graph_captures": captures,
                 "substeps": solver.steps,
                 "simulated_s": solver.time,
             }
@@ -170,13 +175,14 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
 def table(rows: list[dict]) -> str:
     head = (
         "| device | case | particles | walls | neighbours | ms/substep | M p-substeps/s "
-        "| example_sph ms | example_sph M/s | time ratio | bytes/particle |\n"
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n"
+        "| example_sph ms | example_sph M/s | time ratio | bytes/particle | substeps/build | redone, captured |\n"
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n"
     )
     body = "".join(
         f"| {r['device']} | {r['case']} | {r['particles']:,} | {r['boundary_particles']:,} | {r['neighbors']} "
         f"| {r['ms_per_substep']:.2f} | {r['mps']:.3f} | {r['ref_ms_per_substep']:.2f} | {r['ref_mps']:.3f} "
-        f"| {r['ratio']:.2f} | {r['bytes_per_particle']} |\n"
+        f"| {r['ratio']:.2f} | {r['bytes_per_particle']} | {r['substeps_per_list_build'] or '–'} "
+        f"| {r['chunks_redone']}, {r['graph_captures']} |\n"
         for r in rows
     )
     return head + body

@@ -233,6 +233,7 @@ def test_a_chunk_that_used_stale_lists_is_redone_at_a_shorter_cadence():
     for sim in (exact, fixed):
         sim.advance_to(0.08)
     assert fixed.cadence < 64  # the flow outran a build every 64 substeps
+    assert fixed.redone_chunks > exact.redone_chunks  # its stale chunks ran again, and are counted
     assert fixed.steps == exact.steps
     front = [np.sort(s.field("position")[:, 0])[-20:] for s in (exact, fixed)]
     np.testing.assert_allclose(front[1], front[0], atol=0.02 * 0.005715)

@@ -121,6 +121,8 @@ class Simulation:
         self.exact_rebuilds = not self.device.is_cuda  # without graphs: rebuild when the device flag says
         self._last_count = -1  # active particles of the last chunk
         self._graphs: dict[tuple[int, int], wp.Graph] = {}  # (substeps, cadence) → graph
+        # chunks run again (lists overflowed or went stale) and graphs captured, since the start
+        self.redone_chunks, self.graph_captures = 0, 0
         self._graph_key: tuple | None = None
         self._sized = False  # whether the lists' slots were fitted to a first build
         self._size_lists()
@@ -171,6 +173,7 @@ class Simulation:
                     self.cadence, self._clean_chunks = 2 * self.cadence, 0
                 return
             self.steps -= ran
+            self.redone_chunks += 1
             self.state.restore()
             for array, copy in zip(self._chunk_start, self._chunk_saved):
                 wp.copy(array, copy)
@@ -269,6 +272,7 @@ class Simulation:
                 for k in range(size):
                     self._substep(rebuild=k % self.cadence == 0)
             self._graphs[size, self.cadence] = capture.graph
+            self.graph_captures += 1
         return self._graphs[size, self.cadence]
 
     # -- neighbour-list capacity, checked between chunks ---------------------------------------
