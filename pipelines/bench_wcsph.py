@@ -130,7 +130,7 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
     ref = None
     for label, walls, tension in (("free", False, False), ("box", True, False), ("box+tension", True, True)):
         solver = build_solver(cube_scene(side, walls, tension, device))
-        solver.set_frame_end(1.0e9)  # substeps advance the clock: the cube falls and settles
+        solver.set_frame_end(1.0e9)  # substeps advance the clock: the cube settles in its box (free: falls)
         if ref is None:
             h = solver.params.support_radius
             ref = ReferenceSPH(solver.field("position"), h, solver.device)

@@ -116,10 +116,11 @@ def density_factor_kernel(boundary: bool, half: bool) -> wp.Kernel:
             x1 = x[j1]
             for k in range(2):
                 j = j0
-                d = separation(nbrs, xi, x0)
+                xj = x0
                 if k == 1:
                     j = j1
-                    d = separation(nbrs, xi, x1)
+                    xj = x1
+                d = separation(nbrs, xi, xj)
                 r2 = wp.dot(d, d)
                 if r2 < h * h and (k == 0 or w1 > 0.0):
                     r = wp.sqrt(r2)
