@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from warpsph.config import load_scene, scene_from_dict
+from warpsph.core import neighbors
 from warpsph.core.driver import Simulation
 from warpsph.errors import ConfigError
 from warpsph.kernels import lattice_gradient_moment, lattice_spiky_sum
@@ -222,13 +223,28 @@ def test_periodic_axes_are_checked_before_anything_runs():
         load_scene("configs/candy_ocean.yaml", ["periodic=[x]"])
 
 
+def small_dam_break():
+    return load_scene("configs/dam_break.yaml", ["device=cpu", "particles.spacing=0.005715",
+                                                 "fluid_blocks.0.max=[0.05715, 0.1143, 0.02286]",
+                                                 "container.max=[0.4, 0.17145, 0.02286]"])  # fmt: skip
+
+
+def counting_builds(sim):
+    """sim, with ``sim.builds`` counting its neighbour-list builds."""
+    sim.builds, rebuild = 0, sim._rebuild
+
+    def counted():
+        sim.builds += 1
+        rebuild()
+
+    sim._rebuild = counted
+    return sim
+
+
 def test_a_chunk_that_used_stale_lists_is_redone_at_a_shorter_cadence():
     """The GPU's way (lists rebuilt every ``cadence`` substeps in a captured graph), run on the CPU:
     a cadence too long for the flow is caught, the chunk redone, and the result is the exact one."""
-    scene = load_scene("configs/dam_break.yaml", ["device=cpu", "particles.spacing=0.005715",
-                                                  "fluid_blocks.0.max=[0.05715, 0.1143, 0.02286]",
-                                                  "container.max=[0.4, 0.17145, 0.02286]"])  # fmt: skip
-    exact, fixed = build_solver(scene), build_solver(scene)
+    exact, fixed = build_solver(small_dam_break()), build_solver(small_dam_break())
     fixed.exact_rebuilds, fixed.cadence = False, 64
     for sim in (exact, fixed):
         sim.advance_to(0.08)
@@ -237,3 +253,29 @@ def test_a_chunk_that_used_stale_lists_is_redone_at_a_shorter_cadence():
     assert fixed.steps == exact.steps
     front = [np.sort(s.field("position")[:, 0])[-20:] for s in (exact, fixed)]
     np.testing.assert_allclose(front[1], front[0], atol=0.02 * 0.005715)
+
+
+def test_the_cadence_is_the_longest_whose_travel_fits_half_the_skin():
+    """c − 1 moves of the largest one measured within 0.9 s/2, from the few cadences graphs are
+    captured for."""
+    search = build_solver(small_dam_break()).neighbors
+    half_skin = float(search.motion.numpy()[neighbors.HALF_SKIN])
+    for move, longest, expected in ((0.0, 64, 64), (0.0, 16, 16), (0.29 * half_skin, 64, 4),
+                                    (0.17 * half_skin, 64, 6), (0.85 * half_skin, 64, 2), (2.0 * half_skin, 64, 1),
+                                    (0.01 * half_skin, 64, 64), (0.01 * half_skin, 20, 16)):  # fmt: skip
+        search.motion.assign([0.0, half_skin, 0.0, move])
+        assert search.cadence_for(longest) == expected, (move / half_skin, longest)
+
+
+def test_the_gpus_cadence_follows_the_flow_with_few_builds_and_redone_chunks():
+    """Over the dam break's 0.08 s, the cadence predicted from each chunk's largest move builds the
+    lists at most 2.5 times as often as the exact rebuilds (whose device flag rebuilds them just when
+    stale) and redoes at most 4 chunks more. (Doubling the cadence after every 4 clean chunks built
+    them 534 times against the exact 106.)"""
+    exact, fixed = (counting_builds(build_solver(small_dam_break())) for _ in range(2))
+    fixed.exact_rebuilds = False
+    for sim in (exact, fixed):
+        sim.advance_to(0.08)
+    assert fixed.steps == exact.steps
+    assert fixed.builds <= 2.5 * exact.builds
+    assert fixed.redone_chunks <= exact.redone_chunks + 4

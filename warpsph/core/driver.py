@@ -32,7 +32,7 @@ from warpsph.timestep import TimeStepLimits, choose_time_step
 
 MAX_CHUNK = 64
 GRAPH_SIZES = (64, 16, 4, 1)  # substeps per captured graph
-MAX_CADENCE = 16  # most substeps per neighbour-list build in a captured graph
+MAX_CADENCE = MAX_CHUNK  # most substeps per neighbour-list build in a captured graph
 
 
 @dataclass
@@ -117,7 +117,7 @@ class Simulation:
         self.next_id = self.state.count
         self._last_dt = self.limits.max_dt
         self.graphs = self.device.is_cuda  # run chunks as captured CUDA graphs
-        self.cadence, self._clean_chunks = 1, 0  # substeps per list build in a graph
+        self.cadence = 1  # substeps per list build in a graph, from the largest move of the last chunk
         self.exact_rebuilds = not self.device.is_cuda  # without graphs: rebuild when the device flag says
         self._last_count = -1  # active particles of the last chunk
         self._graphs: dict[tuple[int, int], wp.Graph] = {}  # (substeps, cadence) → graph
@@ -167,10 +167,9 @@ class Simulation:
         while True:
             ran = self._run(substeps)
             overflowed, stale = self.neighbors.flags()
+            cadence = self.cadence if self.exact_rebuilds else self.neighbors.cadence_for(MAX_CADENCE)
             if not (overflowed or stale):
-                self._clean_chunks += 1
-                if self._clean_chunks >= 4 and self.cadence < MAX_CADENCE:
-                    self.cadence, self._clean_chunks = 2 * self.cadence, 0
+                self.cadence = cadence
                 return
             self.steps -= ran
             self.redone_chunks += 1
@@ -181,7 +180,7 @@ class Simulation:
             if overflowed:
                 self.neighbors.grow_to_fit()
             if stale:
-                self.cadence, self._clean_chunks = max(1, self.cadence // 2), 0
+                self.cadence = max(1, min(self.cadence // 2, cadence))
             self.neighbors.clear_overflow()
 
     def _substep(self, rebuild: bool | None = None) -> None:
@@ -194,6 +193,7 @@ class Simulation:
             self.neighbors.account(self.stats, self.clock, check=False)
             wp.capture_if(self.neighbors.stale, on_true=self._rebuild)
         elif rebuild:
+            self.neighbors.account(self.stats, self.clock, check=False)  # measures the move for the cadence
             self._rebuild()
         else:
             self.neighbors.account(self.stats, self.clock, check=True)

@@ -38,7 +38,9 @@ SKIN = 0.1  # list radius h (1 + SKIN)
 # device bytes a hash grid keeps per point: cells and ids, each 2 × 1.5 int32 rows a point (Warp's
 # hash_grid_reserve: a radix sort's double buffer, 1.5 × the points reserved)
 GRID_POINT_BYTES = 24
-TRAVEL, HALF_SKIN, WALL_SPEED = 0, 1, 2  # slots of NeighborSearch.motion
+TRAVEL, HALF_SKIN, WALL_SPEED, LARGEST_MOVE = 0, 1, 2, 3  # slots of NeighborSearch.motion
+CADENCE_MARGIN = 0.9  # the travel a cadence is predicted to reach, at the largest move measured, over s/2
+CADENCES = (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64)  # few, so that few graphs are captured
 
 
 @wp.func
@@ -243,13 +245,16 @@ def account_travel(
     stale: wp.array(dtype=int),
     totals: wp.array(dtype=int),
 ):
-    """At the start of a substep that does not rebuild: add the last substep's farthest move,
-    (|v|max + the fastest gate's speed) Δt (m; |v|max of the velocities the integrator moved the
-    particles with, so a solved pressure's push is in it), to the distance since the build and flag
-    the lists stale once it passes s/2; with ``check``, record that stale lists are being used
-    (a graph's fixed cadence, which the driver then shortens)."""
-    travel = motion[TRAVEL] + (wp.sqrt(stats[MAX_SPEED2]) + motion[WALL_SPEED]) * float(clock[1])
+    """At the start of a substep: add the last substep's farthest move, (|v|max + the fastest gate's
+    speed) Δt (m; |v|max of the velocities the integrator moved the particles with, so a solved
+    pressure's push is in it), to the distance since the build, keep the largest such move since
+    the driver cleared it, and flag the lists stale once the distance passes s/2; with ``check``,
+    record that stale lists are being used (a graph's fixed cadence, which the driver then
+    shortens)."""
+    move = (wp.sqrt(stats[MAX_SPEED2]) + motion[WALL_SPEED]) * float(clock[1])
+    travel = motion[TRAVEL] + move
     motion[TRAVEL] = travel
+    motion[LARGEST_MOVE] = wp.max(motion[LARGEST_MOVE], move)
     if travel > motion[HALF_SKIN]:
         stale[0] = 1
     if check != 0 and stale[0] != 0:
@@ -259,7 +264,8 @@ def account_travel(
 class NeighborSearch:
     """The fluid's hash grid, the cell-order permutation and the Verlet lists (``slots`` per row),
     with the distance travelled since they were built (``motion`` = travel, s/2, fastest gate
-    speed; m, m, m/s) and the flag that asks for a rebuild (``stale``, set at the start)."""
+    speed, the largest move of a substep since :meth:`clear_overflow`; m, m, m/s, m) and the flag
+    that asks for a rebuild (``stale``, set at the start)."""
 
     # On the CPU, whose Warp back end runs a kernel's threads in order, each fluid pair is listed
     # once; the schemes' kernels read this to compute a pair once (``half``). False lists every
@@ -285,7 +291,7 @@ class NeighborSearch:
             self.order = wp.zeros(capacity, dtype=int)
             self.new_index = wp.zeros(capacity, dtype=int)
             self.totals = wp.zeros(6, dtype=int)  # see fill_lists; [5]: stale lists were used
-            self.motion = wp.array([0.0, 0.5 * SKIN * support_radius, wall_speed], dtype=float)
+            self.motion = wp.array([0.0, 0.5 * SKIN * support_radius, wall_speed, 0.0], dtype=float)
             self.stale = wp.ones(1, dtype=int)
             self.view = Neighbors()
             self.view.count = wp.zeros(capacity, dtype=int)
@@ -348,6 +354,17 @@ class NeighborSearch:
 
     def clear_overflow(self) -> None:
         self.totals[2:].zero_()
+        self.motion[LARGEST_MOVE:].zero_()
+
+    def cadence_for(self, longest: int) -> int:
+        """Substeps a build can serve in a captured graph, from the largest move measured since
+        :meth:`clear_overflow`: the most of ``CADENCES``, up to ``longest``, whose travel at that move stays within
+        ``CADENCE_MARGIN`` of s/2 (synchronises); the lists of a cadence c are checked after c − 1
+        moves. A flow that speeds up past it within a chunk is caught by the stale check, and the
+        chunk redone."""
+        move, half_skin = (float(m) for m in self.motion.numpy()[[LARGEST_MOVE, HALF_SKIN]])
+        fits = (c for c in CADENCES if c <= longest and (c - 1) * move <= CADENCE_MARGIN * half_skin)
+        return max(fits)
 
     def fit(self, most: tuple[int, int]) -> bool:
         """Slots for rows of ``most`` neighbours with headroom (a first build measured them); True
