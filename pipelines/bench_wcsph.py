@@ -138,11 +138,11 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
             ref_s = timed(ref.substep, substeps, solver.device)
         chunk = min(MAX_CHUNK, substeps)
 
-        # warm-up: compile, capture, and let the list cadence settle (it doubles every 4 clean chunks)
+        # warm-up: compile, capture, and let the list cadence settle (each chunk's largest move sets it)
         def run(s=solver, k=chunk):
             s.run_chunk(k)
 
-        for _ in range(20 if solver.device.is_cuda else 1):
+        for _ in range(6 if solver.device.is_cuda else 1):
             run()
         before = (solver.redone_chunks, solver.graph_captures)
         ours_s = timed(run, max(2, substeps // chunk), solver.device, chunk, warmup=0)
