@@ -23,7 +23,7 @@ from warpsph.core.emitters import EmitterSchedule
 from warpsph.core.integration import integrate_kernel
 from warpsph.core.neighbors import GridLayout, NeighborSearch
 from warpsph.core.state import ParticleState
-from warpsph.core.terms import Terms, make_params, sound_speed
+from warpsph.core.terms import Terms, make_params, sound_speed, whole_blocks
 from warpsph.device import resolve_device
 from warpsph.schemes.dfsph import DFSPH
 from warpsph.schemes.wcsph import WCSPH
@@ -202,9 +202,9 @@ class Simulation:
         self.scheme.correct(self)
         wp.launch(
             self._integrate,
-            self.state.count,
+            whole_blocks(self.state.count),
             inputs=(self.state.x, self.state.v, self.state.accel, self.clock, self.shape, self.wall_thickness,
-                    self.domain),
+                    self.domain, self.state.count),
             outputs=(self.stats,),
         )  # fmt: skip
 

@@ -28,23 +28,27 @@ def integrate_kernel(walls: bool, periodic: bool) -> wp.Kernel:
         shape: Shape,
         wall_thickness: float,
         domain: Domain,
+        n: int,
         stats: wp.array(dtype=float),
     ):
         i = wp.tid()
-        if outside(x[i], domain):
-            v[i] = wp.vec3(0.0)
-            return
-        dt = float(clock[1])
-        vi = v[i] + accel[i] * dt
-        xi = x[i] + vi * dt
-        if wp.static(periodic):
-            xi = wrap_periodic(xi, domain)
-        if wp.static(walls):
-            xv = keep_inside(shape, xi, vi, wall_thickness)
-            xi = wp.spatial_top(xv)
-            vi = wp.spatial_bottom(xv)
-        v[i] = vi
-        x[i] = xi
-        record_max(stats, MAX_SPEED2, wp.dot(vi, vi))
+        speed2 = float(0.0)
+        if i < n:  # launched over whole blocks (the speed's tile maximum)
+            if outside(x[i], domain):
+                v[i] = wp.vec3(0.0)
+            else:
+                dt = float(clock[1])
+                vi = v[i] + accel[i] * dt
+                xi = x[i] + vi * dt
+                if wp.static(periodic):
+                    xi = wrap_periodic(xi, domain)
+                if wp.static(walls):
+                    xv = keep_inside(shape, xi, vi, wall_thickness)
+                    xi = wp.spatial_top(xv)
+                    vi = wp.spatial_bottom(xv)
+                v[i] = vi
+                x[i] = xi
+                speed2 = wp.dot(vi, vi)
+        record_max(stats, MAX_SPEED2, speed2, i)
 
     return symplectic_euler
