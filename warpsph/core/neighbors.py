@@ -29,7 +29,6 @@ import numpy as np
 import warp as wp
 
 from warpsph.errors import ConfigError
-from warpsph.kernels import lattice_offsets
 from warpsph.timestep import MAX_SPEED2
 
 HASH_GRID_DIM = 128  # buckets along a non-periodic axis
@@ -284,7 +283,8 @@ class NeighborSearch:
         self.layout, self.h, self.device, self.capacity = layout, support_radius, device, capacity
         self.half = self.HALF_ON_CPU and not wp.get_device(device).is_cuda
         self.radius = support_radius * (1.0 + SKIN)
-        lattice = lattice_neighbours(spacing or 0.5 * support_radius, self.radius)
+        # a row's neighbours once the fluid leaves its lattice (sizes the fluid lists from the start)
+        self.settled = settled_neighbours(spacing or 0.5 * support_radius, self.radius)
         with wp.ScopedDevice(device):
             self.grid = layout.make_grid(device)
             self.grid.reserve(max(capacity, 1))
@@ -299,7 +299,7 @@ class NeighborSearch:
             self.view.period = wp.vec3(*layout.period)
             self.view.inv_period = wp.vec3(*(1.0 / p if p > 0.0 else 0.0 for p in layout.period))
             self.view.half = int(self.half)
-        self._allocate(slots_for(lattice), slots_for(lattice))
+        self._allocate(slots_for(self.settled), slots_for(self.settled))
 
     def _allocate(self, slots: int, wall_slots: int) -> None:
         v, n = self.view, max(self.capacity, 1)
@@ -367,10 +367,10 @@ class NeighborSearch:
         return max(fits)
 
     def fit(self, most: tuple[int, int]) -> bool:
-        """Slots for rows of ``most`` neighbours with headroom (a first build measured them); True
-        if the lists were reallocated (and must be built again; a captured graph that refers to
-        them is stale)."""
-        return self._resize(tuple(slots_for(m) for m in most))
+        """Slots for rows of ``most`` (fluid, wall) neighbours with headroom (a first build measured
+        them), the fluid's at least for a settled fluid's count; True if the lists were reallocated
+        (and must be built again; a captured graph that refers to them is stale)."""
+        return self._resize((slots_for(max(most[0], self.settled)), slots_for(most[1])))
 
     def grow_to_fit(self) -> None:
         """After an overflowing chunk: more slots for the list (fluid or wall) whose fullest row of
@@ -396,6 +396,9 @@ def slots_for(neighbours: int) -> int:
     return max(4, math.ceil(LIST_HEADROOM * neighbours))
 
 
-def lattice_neighbours(spacing: float, radius: float) -> int:
-    """Points of a cubic lattice within ``radius`` of one of them (itself excluded)."""
-    return len(lattice_offsets(spacing, radius)[1]) - 1
+def settled_neighbours(spacing: float, radius: float) -> int:
+    """Neighbours within ``radius`` of a particle of fluid at the density of a lattice of ``spacing``,
+    in no particular arrangement: (4/3)π (radius/spacing)³ − 1. A cubic lattice has fewer (32 against
+    44 at 2.2 spacings: its shell at √5 spacings lies just outside), so lists sized from the lattice
+    overflowed as soon as the fluid moved, and the chunk was redone with more slots."""
+    return math.ceil(4.0 / 3.0 * math.pi * (radius / spacing) ** 3) - 1
