@@ -80,6 +80,19 @@ def timed(step, calls: int, device, per_call: int = 1, warmup: int = 1) -> float
     return (time.perf_counter() - start) / (calls * per_call)
 
 
+def chunk_times(run_chunk, chunks: int, device) -> list[float]:
+    """Seconds of each of ``chunks`` calls (a chunk ends in a host read of its flags, so each is
+    timed whole: its redo and graph capture, if any, included)."""
+    out = []
+    for _ in range(chunks):
+        wp.synchronize_device(device)
+        start = time.perf_counter()
+        run_chunk()
+        wp.synchronize_device(device)
+        out.append(time.perf_counter() - start)
+    return out
+
+
 def shipped_reference(device: str) -> dict:
     """Warp's example_sph exactly as shipped (62,500 particles at spacing h, its own grid): one
     ``step()`` is 40 substeps."""
@@ -145,7 +158,9 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
         for _ in range(6 if solver.device.is_cuda else 1):
             run()
         before = (solver.redone_chunks, solver.graph_captures)
-        ours_s = timed(run, max(2, substeps // chunk), solver.device, chunk, warmup=0)
+        chunk_s = chunk_times(run, max(2, substeps // chunk), solver.device)
+        ours_s = sum(chunk_s) / (len(chunk_s) * chunk)
+        steady_s = float(np.median(chunk_s)) / chunk
         redone, captures = solver.redone_chunks - before[0], solver.graph_captures - before[1]
         rows.append(
             {
@@ -157,6 +172,8 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
                 "neighbors": round(neighbors, 1),
                 "ms_per_substep": ours_s * 1e3,
                 "mps": solver.count / ours_s / 1e6,
+                # the median chunk's: a chunk redone, or one that captured a graph, is the slow tail
+                "steady_mps": solver.count / steady_s / 1e6,
                 "ref_ms_per_substep": ref_s * 1e3,
                 "ref_mps": solver.count / ref_s / 1e6,
                 "ratio": ours_s / ref_s,
@@ -174,13 +191,14 @@ def bench_size(side: int, substeps: int, device: str) -> list[dict]:
 
 def table(rows: list[dict]) -> str:
     head = (
-        "| device | case | particles | walls | neighbours | ms/substep | M p-substeps/s "
+        "| device | case | particles | walls | neighbours | ms/substep | M p-substeps/s | median chunk's M/s "
         "| example_sph ms | example_sph M/s | time ratio | bytes/particle | substeps/build | redone, captured |\n"
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n"
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n"
     )
     body = "".join(
         f"| {r['device']} | {r['case']} | {r['particles']:,} | {r['boundary_particles']:,} | {r['neighbors']} "
-        f"| {r['ms_per_substep']:.2f} | {r['mps']:.3f} | {r['ref_ms_per_substep']:.2f} | {r['ref_mps']:.3f} "
+        f"| {r['ms_per_substep']:.2f} | {r['mps']:.3f} | {r['steady_mps']:.3f} "
+        f"| {r['ref_ms_per_substep']:.2f} | {r['ref_mps']:.3f} "
         f"| {r['ratio']:.2f} | {r['bytes_per_particle']} | {r['substeps_per_list_build'] or '–'} "
         f"| {r['chunks_redone']}, {r['graph_captures']} |\n"
         for r in rows

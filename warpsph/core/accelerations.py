@@ -136,80 +136,74 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
         wall_sums: wp.array(dtype=wp.vec2),
         params: SphParams,
         clock: wp.array(dtype=wp.float64),
-        n: int,
         accel: wp.array(dtype=wp.vec3),
         stats: wp.array(dtype=float),
     ):
         i = wp.tid()
-        accel2 = float(0.0)
-        if i < n:  # launched over whole blocks (the acceleration's tile maximum)
-            xi = x[i]
-            vi = v[i]
-            rho_i = density[i]
-            p_i = float(0.0)
+        xi = x[i]
+        vi = v[i]
+        rho_i = density[i]
+        p_i = float(0.0)
+        if wp.static(with_pressure):
+            p_i = pressure[i]
+        h = params.support_radius
+        a = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
+        if wp.static(half):
+            a += accel[i]
+        surface_i = bool(True)
+        n_i = wp.vec3(0.0)
+        if wp.static(tension):
+            n_i = normal[i]
+            if wp.static(surface_only):
+                surface_i = wp.length(n_i) > params.surface_threshold
+        c = fluid_count(nbrs, i)
+        for s in range(0, c, 2):  # two neighbours a turn, both read before either is used
+            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
+            x0 = x[j0]
+            x1 = x[j1]
+            v0 = v[j0]
+            v1 = v[j1]
+            rho0 = density[j0]
+            rho1 = density[j1]
+            p0 = float(0.0)
+            p1 = float(0.0)
             if wp.static(with_pressure):
-                p_i = pressure[i]
-            h = params.support_radius
-            a = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
-            if wp.static(half):
-                a += accel[i]
-            surface_i = bool(True)
-            n_i = wp.vec3(0.0)
+                p0 = pressure[j0]
+                p1 = pressure[j1]
+            n0 = wp.vec3(0.0)
+            n1 = wp.vec3(0.0)
             if wp.static(tension):
-                n_i = normal[i]
-                if wp.static(surface_only):
-                    surface_i = wp.length(n_i) > params.surface_threshold
-            c = fluid_count(nbrs, i)
-            for s in range(0, c, 2):  # two neighbours a turn, both read before either is used
-                j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
-                x0 = x[j0]
-                x1 = x[j1]
-                v0 = v[j0]
-                v1 = v[j1]
-                rho0 = density[j0]
-                rho1 = density[j1]
-                p0 = float(0.0)
-                p1 = float(0.0)
-                if wp.static(with_pressure):
-                    p0 = pressure[j0]
-                    p1 = pressure[j1]
-                n0 = wp.vec3(0.0)
-                n1 = wp.vec3(0.0)
-                if wp.static(tension):
-                    n0 = normal[j0]
-                    n1 = normal[j1]
-                f0 = pair_acceleration(
-                    separation(nbrs, xi, x0), params, vi, rho_i, p_i, n_i, surface_i, v0, rho0, p0, n0
+                n0 = normal[j0]
+                n1 = normal[j1]
+            f0 = pair_acceleration(separation(nbrs, xi, x0), params, vi, rho_i, p_i, n_i, surface_i, v0, rho0, p0, n0)
+            f1 = wp.vec3(0.0)
+            if w1 > 0.0:  # not past the row's end (whose wasted pair costs a CPU's half lists ~4 %)
+                f1 = pair_acceleration(
+                    separation(nbrs, xi, x1), params, vi, rho_i, p_i, n_i, surface_i, v1, rho1, p1, n1
                 )
-                f1 = wp.vec3(0.0)
-                if w1 > 0.0:  # not past the row's end (whose wasted pair costs a CPU's half lists ~4 %)
-                    f1 = pair_acceleration(
-                        separation(nbrs, xi, x1), params, vi, rho_i, p_i, n_i, surface_i, v1, rho1, p1, n1
-                    )
-                a += f0 + f1
-                if wp.static(half):
-                    wp.atomic_sub(accel, j0, f0)
-                    wp.atomic_sub(accel, j1, f1)
-            if wp.static(boundary):
-                for s in range(wall_count(nbrs, i)):
-                    b = wall_neighbor(nbrs, i, s)
-                    d = separation(nbrs, xi, wall_x[b])
-                    r2 = wp.dot(d, d)
-                    if r2 < h * h:
-                        grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
-                        if wp.static(with_pressure):
-                            sums = wall_sums[b]
-                            p_b = float(0.0)
-                            if sums[1] > 0.0:
-                                p_b = wp.max(sums[0] / sums[1], 0.0)
-                            a += pressure_acceleration(wall_psi[b], p_i, rho_i, p_b, params.rest_density, grad_w)
-                        if wp.static(friction):
-                            a += artificial_viscosity_acceleration(
-                                params.wall_friction, params.sound_speed, 0.5 * h,
-                                wall_psi[b], rho_i, params.rest_density, d, vi - wall_v[b], grad_w,
-                            )  # fmt: skip
-            accel[i] = a
-            accel2 = wp.dot(a, a)
-        record_max(stats, MAX_ACCEL2, accel2, i)
+            a += f0 + f1
+            if wp.static(half):
+                wp.atomic_sub(accel, j0, f0)
+                wp.atomic_sub(accel, j1, f1)
+        if wp.static(boundary):
+            for s in range(wall_count(nbrs, i)):
+                b = wall_neighbor(nbrs, i, s)
+                d = separation(nbrs, xi, wall_x[b])
+                r2 = wp.dot(d, d)
+                if r2 < h * h:
+                    grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
+                    if wp.static(with_pressure):
+                        sums = wall_sums[b]
+                        p_b = float(0.0)
+                        if sums[1] > 0.0:
+                            p_b = wp.max(sums[0] / sums[1], 0.0)
+                        a += pressure_acceleration(wall_psi[b], p_i, rho_i, p_b, params.rest_density, grad_w)
+                    if wp.static(friction):
+                        a += artificial_viscosity_acceleration(
+                            params.wall_friction, params.sound_speed, 0.5 * h,
+                            wall_psi[b], rho_i, params.rest_density, d, vi - wall_v[b], grad_w,
+                        )  # fmt: skip
+        accel[i] = a
+        record_max(stats, MAX_ACCEL2, wp.dot(a, a))
 
     return accelerations

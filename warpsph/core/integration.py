@@ -7,7 +7,7 @@ import functools
 import warp as wp
 
 from warpsph.core.boundaries import Domain, keep_inside, outside, wrap_periodic
-from warpsph.core.terms import record_max
+from warpsph.core.terms import record_block_max
 from warpsph.shapes import Shape
 from warpsph.timestep import MAX_SPEED2
 
@@ -49,6 +49,6 @@ def integrate_kernel(walls: bool, periodic: bool) -> wp.Kernel:
                 v[i] = vi
                 x[i] = xi
                 speed2 = wp.dot(vi, vi)
-        record_max(stats, MAX_SPEED2, speed2, i)
+        record_block_max(stats, MAX_SPEED2, speed2, i)
 
     return symplectic_euler

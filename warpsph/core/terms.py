@@ -106,25 +106,34 @@ def ramped_gravity(gravity: wp.vec3, ramp_time: float, t: float):
     return gravity * (0.5 * (wp.sin(PI * (t / ramp_time - 0.5)) + 1.0))
 
 
+@wp.func
+def record_max(stats: wp.array(dtype=float), slot: int, value: float):
+    """stats[slot] = max(stats[slot], value); the plain read first skips most of the atomics, which
+    all contend for one address (the stored value only grows, so skipping is safe). For a pass
+    whose threads finish at different times (a neighbour loop)."""
+    if value > stats[slot]:
+        wp.atomic_max(stats, slot, value)
+
+
 BLOCK = 256  # threads a block (Warp's default block_dim) of the passes that reduce with tiles
 
 
 def whole_blocks(n: int) -> int:
     """Launch size for ``n`` particles in whole blocks of ``BLOCK`` threads: every thread of a block
-    must reach a tile reduction (:func:`record_max`), so the threads past ``n`` run and do nothing."""
+    must reach a tile reduction (:func:`record_block_max`), so the threads past ``n`` run and do
+    nothing."""
     return -(-n // BLOCK) * BLOCK
 
 
 @wp.func
-def record_max(stats: wp.array(dtype=float), slot: int, value: float, i: int):
-    """stats[slot] = max(stats[slot], value over thread i's block): a tile maximum over the block,
-    then one atomic a block, and only when it raises the stored value. One address taking every
-    thread's atomic (a compare-and-swap loop for floats) serialises them: on an H200 that cost 0.125
-    ms a pass at 1e6 particles, against 0.004 ms this way (``pipelines/bench_reductions.py``). Every
-    thread of the block must call it (launch over :func:`whole_blocks`, a thread past the count
-    passing 0); on the CPU a block is one thread."""
+def record_block_max(stats: wp.array(dtype=float), slot: int, value: float, i: int):
+    """:func:`record_max` of the largest value of thread i's block: a tile maximum over the block,
+    then one atomic a block. For a short pass whose threads all reach the atomic at once (the
+    integration): there, one address taking every thread's compare-and-swap loop cost 0.125 ms at
+    1e6 particles on an H200, against 0.004 ms this way (``pipelines/bench_reductions.py``). In a
+    neighbour loop the block's wait for its slowest thread cost more than it saved (the box's
+    accelerations, 0.40 → 0.44 ms). Every thread of the block must call it (launch over
+    :func:`whole_blocks`, a thread past the count passing 0); on the CPU a block is one thread."""
     block = wp.tile_max(wp.tile(value))
     if i % wp.block_dim() == 0:
-        m = block[0]
-        if m > stats[slot]:
-            wp.atomic_max(stats, slot, m)
+        record_max(stats, slot, block[0])

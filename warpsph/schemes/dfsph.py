@@ -43,7 +43,7 @@ import warp as wp
 from warpsph.config import DFSPHSolve
 from warpsph.core.accelerations import acceleration_kernel, normals_kernel
 from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor_pair, separation, wall_count, wall_neighbor
-from warpsph.core.terms import SphParams, Terms, whole_blocks
+from warpsph.core.terms import SphParams, Terms
 from warpsph.kernels import spiky, spiky_gradient
 
 # Jacobi relaxation ω, as SPlisHSPlasH ≥ 2.12 and IISPH (Ihmsen et al. 2014); ω = 1 diverges here
@@ -464,9 +464,9 @@ class DFSPH:
             st.accel.zero_()
         wp.launch(
             self._accelerations,
-            whole_blocks(n),
+            n,
             inputs=(nbrs, st.x, st.v, st.density, st.pressure, st.normal, walls.x, walls.v, walls.psi, walls.sums,
-                    sim.params, sim.clock, n),
+                    sim.params, sim.clock),
             outputs=(st.accel, sim.stats),
         )  # fmt: skip
 

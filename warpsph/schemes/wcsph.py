@@ -14,7 +14,7 @@ import warp as wp
 
 from warpsph.core.accelerations import acceleration_kernel, normals_kernel
 from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor_pair, separation, wall_count, wall_neighbor
-from warpsph.core.terms import SphParams, Terms, ramped_gravity, whole_blocks
+from warpsph.core.terms import SphParams, Terms, ramped_gravity
 from warpsph.forces.boundary_adami2012 import wall_pressure_term
 from warpsph.forces.pressure import linear_pressure, tait_pressure
 from warpsph.kernels import spiky, spiky_gradient
@@ -147,9 +147,9 @@ class WCSPH:
             wp.launch(self._normals, n, inputs=(nbrs, st.x, st.density, sim.params, st.normal))
         wp.launch(
             self._accelerations,
-            whole_blocks(n),
+            n,
             inputs=(nbrs, st.x, st.v, st.density, st.pressure, st.normal, walls.x, walls.v, walls.psi, walls.sums,
-                    sim.params, sim.clock, n),
+                    sim.params, sim.clock),
             outputs=(st.accel, sim.stats),
         )  # fmt: skip
 
