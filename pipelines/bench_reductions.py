@@ -36,21 +36,14 @@ def write_only(v: wp.array(dtype=wp.vec3), speed2: wp.array(dtype=float)):
 
 
 @wp.kernel(enable_backward=False)
-def one_address(v: wp.array(dtype=wp.vec3), speed2: wp.array(dtype=float), out: wp.array(dtype=float)):
+def striped(v: wp.array(dtype=wp.vec3), stripes: int, speed2: wp.array(dtype=float), out: wp.array(dtype=float)):
+    """|v|² of each particle, and its maximum into one of ``stripes`` addresses a line apart (one:
+    the library's way before the tile maximum)."""
     i = wp.tid()
     vi = v[i]
     s = wp.dot(vi, vi)
     speed2[i] = s
-    record_max(out, 0, s)
-
-
-@wp.kernel(enable_backward=False)
-def striped(v: wp.array(dtype=wp.vec3), speed2: wp.array(dtype=float), out: wp.array(dtype=float)):
-    i = wp.tid()
-    vi = v[i]
-    s = wp.dot(vi, vi)
-    speed2[i] = s
-    record_max(out, (i % STRIPES) * LINE, s)
+    record_max(out, (i % stripes) * LINE, s)
 
 
 @wp.kernel(enable_backward=False)
@@ -87,7 +80,8 @@ def timed(fn, device, repeats: int = 50) -> float:
 def bench_size(n: int, device, rng) -> str:
     """One table row: ms a pass for each way, and whether their maxima agree."""
     with wp.ScopedDevice(device):
-        v = wp.array(rng.normal(size=(n, 3)).astype(np.float32), dtype=wp.vec3)
+        v_host = rng.normal(size=(n, 3)).astype(np.float32)
+        v = wp.array(v_host, dtype=wp.vec3)
         speed2 = wp.zeros(n, dtype=float)
         out = wp.zeros(STRIPES * LINE, dtype=float)
         total = wp.zeros(1, dtype=float)
@@ -100,16 +94,17 @@ def bench_size(n: int, device, rng) -> str:
             return run
 
         def stripes_run():
-            wp.launch(striped, n, inputs=(v, speed2, out), block_dim=BLOCK)
+            wp.launch(striped, n, inputs=(v, STRIPES, speed2, out), block_dim=BLOCK)
             wp.launch(reduce_stripes, 1, inputs=(out, total))
 
         floor = timed(cleared(write_only, n, (v, speed2)), device)
-        one = timed(cleared(one_address, n, (v, speed2, out)), device)
-        expected = float(out.numpy()[0])
+        one = timed(cleared(striped, n, (v, 1, speed2, out)), device)
+        agree = [float(out.numpy()[0])]
         stripe = timed(stripes_run, device)
-        agree = [float(total.numpy()[0])]
+        agree.append(float(total.numpy()[0]))
         tile = timed(cleared(block_tile, -(-n // BLOCK) * BLOCK, (v, n, speed2, out)), device)
         agree.append(float(out.numpy()[0]))
+    expected = float((v_host * v_host).sum(axis=1).max())
     ok = all(abs(a - expected) <= 1e-6 * expected for a in agree)
     return f"| {device.name} | {n:,} | {floor:.4f} | {one:.4f} | {stripe:.4f} | {tile:.4f} | {ok} |"
 

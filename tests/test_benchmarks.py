@@ -2,8 +2,10 @@
 
 import collections
 
+import numpy as np
 import warp as wp
 
+from pipelines import bench_reductions
 from pipelines.bench_wcsph import bench_size, cube_scene
 from pipelines.profile_substep import host_timed_launches
 from warpsph.run import build_solver
@@ -31,3 +33,10 @@ def test_the_substep_profile_times_every_kernel_of_a_cpu_chunk():
     assert wp.launch is launch
     assert {"density_and_pressure", "accelerations", "symplectic_euler"} <= {k.split("__")[-1] for k in totals}
     assert all(ms > 0.0 for ms in totals.values())
+
+
+def test_the_reduction_benchmark_finds_the_same_maximum_every_way():
+    """Each way of taking |v|²max (one address, stripes, a tile a block over a padded launch) gives
+    the numpy maximum, for a count that is not a whole number of blocks."""
+    row = bench_reductions.bench_size(1000, wp.get_device("cpu"), np.random.default_rng(0))
+    assert row.rstrip(" |").endswith("True")
