@@ -33,6 +33,9 @@ from warpsph.timestep import MAX_SPEED2
 
 HASH_GRID_DIM = 128  # buckets along a non-periodic axis
 LIST_HEADROOM = 1.25  # list slots over the fullest row measured
+# wall slots over the fullest wall row of the first build: settling fluid moves closer to the walls
+# than its lattice (on an H200 the boxed cube's fullest wall row went from 22 to 29–30 at 1e6–1e7)
+WALL_HEADROOM = 1.5
 SKIN = 0.1  # list radius h (1 + SKIN)
 # device bytes a hash grid keeps per point: cells and ids, each 2 × 1.5 int32 rows a point (Warp's
 # hash_grid_reserve: a radix sort's double buffer, 1.5 × the points reserved)
@@ -368,9 +371,10 @@ class NeighborSearch:
 
     def fit(self, most: tuple[int, int]) -> bool:
         """Slots for rows of ``most`` (fluid, wall) neighbours with headroom (a first build measured
-        them), the fluid's at least for a settled fluid's count; True if the lists were reallocated
-        (and must be built again; a captured graph that refers to them is stale)."""
-        return self._resize((slots_for(max(most[0], self.settled)), slots_for(most[1])))
+        them): the fluid's at least for a settled fluid's count, the walls' with ``WALL_HEADROOM``.
+        True if the lists were reallocated (and must be built again; a captured graph that refers
+        to them is stale)."""
+        return self._resize((slots_for(max(most[0], self.settled)), slots_for(most[1], WALL_HEADROOM)))
 
     def grow_to_fit(self) -> None:
         """After an overflowing chunk: more slots for the list (fluid or wall) whose fullest row of
@@ -391,9 +395,9 @@ class NeighborSearch:
         return 4.0 * (sum(self.slots) + 4) + GRID_POINT_BYTES
 
 
-def slots_for(neighbours: int) -> int:
-    """List slots for rows of up to ``neighbours`` neighbours: ``LIST_HEADROOM`` more, at least 4."""
-    return max(4, math.ceil(LIST_HEADROOM * neighbours))
+def slots_for(neighbours: int, headroom: float = LIST_HEADROOM) -> int:
+    """List slots for rows of up to ``neighbours`` neighbours: ``headroom`` times more, at least 4."""
+    return max(4, math.ceil(headroom * neighbours))
 
 
 def settled_neighbours(spacing: float, radius: float) -> int:
