@@ -279,3 +279,18 @@ def test_the_gpus_cadence_follows_the_flow_with_few_builds_and_redone_chunks():
     assert fixed.steps == exact.steps
     assert fixed.builds <= 2.5 * exact.builds
     assert fixed.redone_chunks <= exact.redone_chunks + 4
+
+
+def test_the_fluid_lists_have_room_for_a_settled_fluid_from_the_start():
+    """A fluid off its lattice has (4/3)π(r/Δx)³ − 1 neighbours within r on average (a random cloud
+    at the lattice's density here), more than the lattice's 32 at r = 2.2Δx; the lists start with
+    room for them, so a run does not redo its first chunks to grow them."""
+    rng = np.random.default_rng(3)
+    spacing, radius, side = 1.0, 2.2, 24.0
+    cloud = rng.uniform(0.0, side, (int(side**3), 3))
+    inner = cloud[np.all((cloud > radius) & (cloud < side - radius), axis=1)][:400]
+    counts = [(np.sum((cloud - p) ** 2, axis=1) < radius**2).sum() - 1 for p in inner]
+    assert neighbors.settled_neighbours(spacing, radius) == pytest.approx(np.mean(counts), rel=0.03)
+    sim = build_solver(box_scene())  # a lattice: its fullest row has fewer
+    fluid_slots = sim.neighbors.slots[0]
+    assert fluid_slots >= neighbors.slots_for(neighbors.settled_neighbours(DX, sim.neighbors.radius))
