@@ -361,10 +361,10 @@ class NeighborSearch:
 
     def cadence_for(self, longest: int) -> int:
         """Substeps a build can serve in a captured graph, from the largest move measured since
-        :meth:`clear_overflow`: the most of ``CADENCES``, up to ``longest``, whose travel at that move stays within
-        ``CADENCE_MARGIN`` of s/2 (synchronises); the lists of a cadence c are checked after c − 1
-        moves. A flow that speeds up past it within a chunk is caught by the stale check, and the
-        chunk redone."""
+        :meth:`clear_overflow`: the most of ``CADENCES``, up to ``longest``, whose travel at that
+        move stays within ``CADENCE_MARGIN`` of s/2 (the lists of a cadence c are checked after
+        c − 1 moves; synchronises). A flow that speeds up past it within a chunk is caught by the
+        stale check, and the chunk redone."""
         move, half_skin = (float(m) for m in self.motion.numpy()[[LARGEST_MOVE, HALF_SKIN]])
         fits = (c for c in CADENCES if c <= longest and (c - 1) * move <= CADENCE_MARGIN * half_skin)
         return max(fits)
