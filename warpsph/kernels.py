@@ -73,6 +73,19 @@ def spiky_gradient(r_ij: wp.vec3, r: float, h: float):
 
 
 @wp.func
+def spiky_gradient_at(r_ij: wp.vec3, h: float):
+    """:func:`spiky_gradient` at r_ij = x_i − x_j (m), its length taken here (m⁻⁴)."""
+    return spiky_gradient(r_ij, wp.length(r_ij), h)
+
+
+@wp.func
+def density_rate_share(r_ij: wp.vec3, v_ij: wp.vec3, m: float, gradient_scale: float, h: float):
+    """A neighbour of mass m's share of Dρ_i/Dt (kg/m³/s), m v_ij·∇W_ij (Monaghan 1992 eq. 2.15), at
+    r_ij = x_i − x_j (m), v_ij = v_i − v_j (m/s), the gradient scaled by ``gradient_scale``."""
+    return m * wp.dot(v_ij, gradient_scale * spiky_gradient_at(r_ij, h))
+
+
+@wp.func
 def viscosity_laplacian(r: float, h: float):
     """Laplacian of Müller 2003 eq. 22: ∇²W = 45/(π h⁶)(h − r) for r ≤ h."""
     if r >= h:

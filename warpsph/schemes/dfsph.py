@@ -44,7 +44,7 @@ from warpsph.config import DFSPHSolve
 from warpsph.core.accelerations import acceleration_kernel, normals_kernel
 from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor_pair, separation, wall_count, wall_neighbor
 from warpsph.core.terms import SphParams, Terms
-from warpsph.kernels import spiky, spiky_gradient
+from warpsph.kernels import density_rate_share, spiky, spiky_gradient, spiky_gradient_at
 
 # Jacobi relaxation ω, as SPlisHSPlasH ≥ 2.12 and IISPH (Ihmsen et al. 2014); ω = 1 diverges here
 RELAXATION = wp.constant(0.5)
@@ -59,18 +59,6 @@ ERROR_SLOTS = wp.constant(256)
 # per-solve totals on the device: iterations summed, most in one step, steps that hit the maximum,
 # steps solved, and the last mean error (kg/m³)
 ITERATIONS, MOST, AT_MAXIMUM, SOLVES = 0, 1, 2, 3
-
-
-@wp.func
-def spiky_gradient_at(d: wp.vec3, h: float):
-    """∇W_ij (m⁻⁴, spiky) at x_i − x_j = d (m); zero beyond h."""
-    return spiky_gradient(d, wp.length(d), h)
-
-
-@wp.func
-def rate_share(d: wp.vec3, u_ij: wp.vec3, m: float, gradient_scale: float, h: float):
-    """A fluid neighbour's share of Dρ_i/Dt (kg/m³/s): m u_ij·∇W_ij at x_i − x_j = d (m), u_i − u_j = u_ij (m/s)."""
-    return m * wp.dot(u_ij, gradient_scale * spiky_gradient_at(d, h))
 
 
 @functools.cache
@@ -216,8 +204,8 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
             x1 = x[j1]
             u0 = v[j0] + c * accel[j0]
             u1 = v[j1] + c * accel[j1]
-            share0 = rate_share(separation(nbrs, xi, x0), ui - u0, m, params.gradient_scale, h)
-            share1 = w1 * rate_share(separation(nbrs, xi, x1), ui - u1, m, params.gradient_scale, h)
+            share0 = density_rate_share(separation(nbrs, xi, x0), ui - u0, m, params.gradient_scale, h)
+            share1 = w1 * density_rate_share(separation(nbrs, xi, x1), ui - u1, m, params.gradient_scale, h)
             rate += share0 + share1
             if wp.static(half):
                 wp.atomic_add(delta, j0, share0)

@@ -17,7 +17,7 @@ from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor_pair, 
 from warpsph.core.terms import SphParams, Terms, ramped_gravity
 from warpsph.forces.boundary_adami2012 import wall_pressure_term
 from warpsph.forces.pressure import linear_pressure, tait_pressure
-from warpsph.kernels import spiky, spiky_gradient
+from warpsph.kernels import density_rate_share, spiky, spiky_gradient
 
 
 @functools.cache
@@ -42,7 +42,7 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
         h = params.support_radius
         if wp.static(summation):
             return params.mass * spiky(wp.length(d), h)
-        return params.mass * wp.dot(v_ij, params.gradient_scale * spiky_gradient(d, wp.length(d), h))
+        return density_rate_share(d, v_ij, params.mass, params.gradient_scale, h)
 
     @wp.kernel(enable_backward=False, module="unique")
     def density_and_pressure(
