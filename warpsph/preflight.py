@@ -18,9 +18,9 @@ from warpsph.errors import ConfigError
 from warpsph.shapes import ContainerGeometry
 
 # Device bytes per particle, rounded up from what `Simulation.nbytes_per_particle` reports (README,
-# Benchmarks: 300–560 B a fluid particle without the walls' share, with lists grown by builds that
-# overflowed them; 60 B a wall particle; DFSPH adds five scalars and their saved copies, 40 B), and
-# the host's share while sampling.
+# Benchmarks: 360–550 B a fluid particle without the walls' share, the lists sized for a settled
+# fluid and grown by builds that overflowed them; 60 B a wall particle; DFSPH adds five scalars and
+# their saved copies, 40 B), and the host's share while sampling.
 FLUID_BYTES = 640
 WALL_BYTES = 64
 HOST_BYTES = 160  # float64 positions, velocities, densities and pressures, and the container test

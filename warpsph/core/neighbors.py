@@ -374,13 +374,16 @@ class NeighborSearch:
         them): the fluid's at least for a settled fluid's count, the walls' with ``WALL_HEADROOM``.
         True if the lists were reallocated (and must be built again; a captured graph that refers
         to them is stale)."""
-        return self._resize((slots_for(max(most[0], self.settled)), slots_for(most[1], WALL_HEADROOM)))
+        fluid, wall = most
+        return self._resize((slots_for(max(fluid, self.settled)), slots_for(wall, WALL_HEADROOM)))
 
     def grow_to_fit(self) -> None:
-        """After an overflowing chunk: more slots for the list (fluid or wall) whose fullest row of
-        any build since :meth:`clear_overflow` did not fit; the other keeps its slots."""
+        """After an overflowing chunk: more slots, with each list's headroom, for the list (fluid or
+        wall) whose fullest row of any build since :meth:`clear_overflow` did not fit; the other
+        keeps its slots."""
         most = (int(t) for t in self.totals.numpy()[3:5])
-        self._resize(tuple(slots_for(m) if m > s else s for m, s in zip(most, self.slots)))
+        headroom = (LIST_HEADROOM, WALL_HEADROOM)
+        self._resize(tuple(slots_for(m, k) if m > s else s for m, s, k in zip(most, self.slots, headroom)))
 
     def _resize(self, slots: tuple[int, int]) -> bool:
         if slots == self.slots:
