@@ -5,8 +5,8 @@ the state in cell order → the scheme's accelerations → time step (on the dev
 correction for that step (DFSPH's constant-density solve; nothing for WCSPH) → integrate.
 The simulated clock (t, Δt, t_end, the stable Δt) stays on the device; the host reads it once per chunk of at
 most ``MAX_CHUNK`` substeps, when emitters release their layers and the monitor runs. On a GPU
-a chunk is a captured CUDA graph (one launch for up to 64 substeps; the frame's end is read from
-device memory, so the same graph serves every frame).
+a chunk is a run of captured CUDA graphs, one a list build (the build and the substeps that reuse
+its lists; the frame's end is read from device memory, so the same graphs serve every frame).
 """
 
 from __future__ import annotations
@@ -31,7 +31,6 @@ from warpsph.shapes import ContainerGeometry, Shape
 from warpsph.timestep import TimeStepLimits, choose_time_step
 
 MAX_CHUNK = 64
-GRAPH_SIZES = (64, 16, 4, 1)  # substeps per captured graph
 MAX_CADENCE = MAX_CHUNK  # most substeps per neighbour-list build in a captured graph
 
 
@@ -120,7 +119,7 @@ class Simulation:
         self.cadence = 1  # substeps per list build in a graph, from the largest move of the last chunk
         self.exact_rebuilds = not self.device.is_cuda  # without graphs: rebuild when the device flag says
         self._last_count = -1  # active particles of the last chunk
-        self._graphs: dict[tuple[int, int], wp.Graph] = {}  # (substeps, cadence) → graph
+        self._graphs: dict[int, wp.Graph] = {}  # substeps (a build, then reuses) → graph
         # chunks run again (lists overflowed or went stale) and graphs captured, since the start
         self.redone_chunks, self.graph_captures = 0, 0
         self._graph_key: tuple | None = None
@@ -240,17 +239,17 @@ class Simulation:
                     self._substep(None if self.exact_rebuilds else k % self.cadence == 0)
             else:
                 left = substeps
-                for size in GRAPH_SIZES:
-                    while left >= size:
-                        try:
-                            graph = self._graph(size)
-                        except RuntimeError as exc:  # a driver that cannot instantiate it: launch directly
-                            print(f"warning: CUDA graph capture failed ({exc}); launching kernels one by one")
-                            self.graphs = False
-                            self.steps += substeps - left
-                            return substeps - left + self._run(left)
-                        wp.capture_launch(graph)
-                        left -= size
+                while left > 0:
+                    size = min(self.cadence, left)
+                    try:
+                        graph = self._graph(size)
+                    except RuntimeError as exc:  # a driver that cannot instantiate it: launch directly
+                        print(f"warning: CUDA graph capture failed ({exc}); launching kernels one by one")
+                        self.graphs = False
+                        self.steps += substeps - left
+                        return substeps - left + self._run(left)
+                    wp.capture_launch(graph)
+                    left -= size
         self.steps += substeps
         return substeps
 
@@ -260,20 +259,22 @@ class Simulation:
         return t >= end
 
     def _graph(self, size: int) -> wp.Graph:
-        """The captured graph of ``size`` substeps, rebuilding the lists every ``cadence`` of them
-        (CUDA cannot instantiate the grid's sort inside a conditional node; a chunk that used stale
-        lists is redone at a shorter cadence). A graph refers to the arrays and launch sizes it was
-        captured with: all are dropped when the active count changes or the lists grow."""
+        """The captured graph of ``size`` substeps that builds the lists at its first and reuses
+        them after (CUDA cannot instantiate the grid's sort inside a conditional node; a chunk that
+        used stale lists is redone at a shorter cadence). A chunk at cadence c launches the graph of
+        c substeps until fewer are left, so a change of cadence captures c substeps, not a chunk's
+        64. A graph refers to the arrays and launch sizes it was captured with: all are dropped
+        when the active count changes or the lists grow."""
         key = (self.state.count, id(self.neighbors.view.index), id(self.neighbors.view.wall_index))
         if key != self._graph_key:
             self._graphs, self._graph_key = {}, key
-        if (size, self.cadence) not in self._graphs:
+        if size not in self._graphs:
             with wp.ScopedCapture(device=self.device) as capture:
                 for k in range(size):
-                    self._substep(rebuild=k % self.cadence == 0)
-            self._graphs[size, self.cadence] = capture.graph
+                    self._substep(rebuild=k == 0)
+            self._graphs[size] = capture.graph
             self.graph_captures += 1
-        return self._graphs[size, self.cadence]
+        return self._graphs[size]
 
     # -- neighbour-list capacity, checked between chunks ---------------------------------------
     def _size_lists(self) -> None:
