@@ -7,13 +7,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import warp as wp
 
 from warpsph.cli import main
-from warpsph.config import Emitter, load_scene, scene_from_dict
+from warpsph.config import BoxContainer, CylinderContainer, Emitter, load_scene, scene_from_dict
+from warpsph.core.boundaries import keep_inside_function
 from warpsph.core.emitters import EmitterSchedule
 from warpsph.io.export import read_run_frames
 from warpsph.run import build_solver, run_scene
-from warpsph.shapes import ContainerGeometry
+from warpsph.shapes import BOX, REVOLUTION, ContainerGeometry, Shape
 
 ROOT = Path(__file__).parents[1]
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
@@ -155,3 +157,53 @@ def test_every_gallery_scene_validates_and_runs_a_few_steps(config, tmp_path):
     assert solver.steps > 0 or solver.count == 0
     for name in ("position", "velocity"):
         assert np.isfinite(solver.field(name)).all()
+
+
+@wp.kernel
+def _keep_inside_each(
+    shape: Shape,
+    x: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    thickness: float,
+    out: wp.array(dtype=wp.spatial_vector),
+    keep_inside_kind: int,
+):
+    i = wp.tid()
+    if keep_inside_kind == BOX:
+        out[i] = wp.static(keep_inside_function(BOX))(shape, x[i], v[i], thickness)
+    else:
+        out[i] = wp.static(keep_inside_function(REVOLUTION))(shape, x[i], v[i], thickness)
+
+
+@pytest.mark.parametrize(
+    "container, kind",
+    [
+        (BoxContainer(min=(0.0, 0.0, 0.0), max=(1.0, 1.0, 1.0)), BOX),
+        (CylinderContainer(type="cylinder", radius=0.5, height=1.0, position=(0.5, 0.0, 0.5)), REVOLUTION),
+    ],
+    ids=["box", "cylinder"],
+)
+def test_keep_inside_puts_a_particle_in_the_wall_back_on_its_surface(container, kind):
+    """The integration's keep-inside, compiled for one container kind: a particle 0.01 m into the
+    wall (the box's floor at y = 0; the cylinder's side at radius 0.5, on a diagonal) moves back
+    to 1e-4 thickness inside the surface and keeps only its velocity along it; particles inside the
+    fluid region, or past the wall's thickness, are left as they are."""
+    geometry, thickness = ContainerGeometry(container), 0.05
+    if kind == BOX:
+        into, normal, along = np.array([0.5, -0.01, 0.5]), np.array([0.0, -1.0, 0.0]), np.array([0.3, 0.0, 0.2])
+    else:
+        normal = np.array([1.0, 0.0, 1.0]) / math.sqrt(2.0)  # a diagonal, where a box's φ would differ
+        into, along = np.array([0.5, 0.5, 0.5]) + 0.51 * normal, np.array([-0.2, 0.3, 0.2])
+    x = np.array([into, [0.5, 0.5, 0.5], into + 0.1 * normal])
+    v = np.array([along + 2.0 * normal] * 3)
+    out = wp.zeros(3, dtype=wp.spatial_vector, device="cpu")
+    wp.launch(
+        _keep_inside_each, 3,
+        inputs=(geometry.shape("cpu"), wp.array(x, dtype=wp.vec3), wp.array(v, dtype=wp.vec3), thickness, out, kind),
+        device="cpu",
+    )  # fmt: skip
+    xo, vo = out.numpy()[:, :3], out.numpy()[:, 3:]
+    np.testing.assert_allclose(xo[0], into - (0.01 + 1.0e-4 * thickness) * normal, atol=2e-5)
+    np.testing.assert_allclose(vo[0], along, atol=1e-3)
+    np.testing.assert_allclose(xo[1:], x[1:], atol=1e-6)
+    np.testing.assert_allclose(vo[1:], v[1:], atol=1e-6)

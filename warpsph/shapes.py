@@ -10,6 +10,7 @@ leaves the wall out above the opening plane.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -74,41 +75,76 @@ def local_point(shape: Shape, p: wp.vec3):
 
 
 @wp.func
-def container_distance(shape: Shape, p: wp.vec3):
-    """φ(p) in metres, negative inside the container (an open top counts as inside above it)."""
+def box_container_distance(shape: Shape, p: wp.vec3):
+    """φ(p) (m) of a box container."""
+    return box_distance(local_point(shape, p), shape.box_lo, shape.box_hi) * shape.scale
+
+
+@wp.func
+def revolution_container_distance(shape: Shape, p: wp.vec3):
+    """φ(p) (m) of a solid of revolution about the local y axis."""
     q = local_point(shape, p)
-    d = float(0.0)
-    if shape.kind == BOX:
-        d = box_distance(q, shape.box_lo, shape.box_hi)
-    elif shape.kind == REVOLUTION:
-        d = polygon_distance(wp.vec2(wp.sqrt(q[0] * q[0] + q[2] * q[2]), q[1]), shape.profile)
-    else:
-        query = wp.mesh_query_point_sign_winding_number(shape.mesh, q, shape.max_distance)
-        if query.result:
-            closest = wp.mesh_eval_position(shape.mesh, query.face, query.u, query.v)
-            d = query.sign * wp.length(q - closest)
-        else:
-            d = shape.max_distance
+    return polygon_distance(wp.vec2(wp.sqrt(q[0] * q[0] + q[2] * q[2]), q[1]), shape.profile) * shape.scale
+
+
+@wp.func
+def mesh_container_distance(shape: Shape, p: wp.vec3):
+    """φ(p) (m) of a closed triangle mesh (winding-number sign); max_distance beyond its reach."""
+    q = local_point(shape, p)
+    d = shape.max_distance
+    query = wp.mesh_query_point_sign_winding_number(shape.mesh, q, shape.max_distance)
+    if query.result:
+        closest = wp.mesh_eval_position(shape.mesh, query.face, query.u, query.v)
+        d = query.sign * wp.length(q - closest)
     return d * shape.scale
 
 
 @wp.func
-def in_wall(shape: Shape, p: wp.vec3, thickness: float):
-    """Is p inside the wall material: 0 < φ ≤ thickness, and below an open top."""
-    d = container_distance(shape, p)
-    below = True
-    if shape.open_top != 0:
-        below = local_point(shape, p)[1] <= shape.top
-    return d > 0.0 and d <= thickness and below
+def container_distance(shape: Shape, p: wp.vec3):
+    """φ(p) in metres, negative inside the container (an open top counts as inside above it), of
+    a container of any kind (``shape.kind`` chooses at run time)."""
+    if shape.kind == BOX:
+        return box_container_distance(shape, p)
+    if shape.kind == REVOLUTION:
+        return revolution_container_distance(shape, p)
+    return mesh_container_distance(shape, p)
 
 
-@wp.func
-def outward_normal(shape: Shape, p: wp.vec3, step: float):
-    """∇φ by central differences (unit vector)."""
-    gx = container_distance(shape, p + wp.vec3(step, 0.0, 0.0)) - container_distance(shape, p - wp.vec3(step, 0.0, 0.0))
-    gy = container_distance(shape, p + wp.vec3(0.0, step, 0.0)) - container_distance(shape, p - wp.vec3(0.0, step, 0.0))
-    gz = container_distance(shape, p + wp.vec3(0.0, 0.0, step)) - container_distance(shape, p - wp.vec3(0.0, 0.0, step))
-    return wp.normalize(wp.vec3(gx, gy, gz))
+DISTANCES = {BOX: box_container_distance, REVOLUTION: revolution_container_distance, MESH: mesh_container_distance}
+
+
+@functools.cache
+def wall_functions(kind: int | None = None) -> tuple[wp.Function, wp.Function, wp.Function]:
+    """(φ, in_wall, outward_normal) compiled for containers of one ``kind`` (None: any, chosen at
+    run time). A pass over every particle that carries the other kinds' code pays for it: the
+    integration's keep-inside took 0.051 of its 0.073 ms at 1e6 particles in a box on an H100 with
+    the mesh query and polygon loop compiled in (``pipelines/profile_substep.py``)."""
+    distance = container_distance if kind is None else DISTANCES[kind]
+
+    @wp.func
+    def in_wall(shape: Shape, p: wp.vec3, thickness: float):
+        """Is p inside the wall material: 0 < φ ≤ thickness, and below an open top."""
+        d = wp.static(distance)(shape, p)
+        below = True
+        if shape.open_top != 0:
+            below = local_point(shape, p)[1] <= shape.top
+        return d > 0.0 and d <= thickness and below
+
+    @wp.func
+    def outward_normal(shape: Shape, p: wp.vec3, step: float):
+        """∇φ by central differences (unit vector)."""
+        dx = wp.vec3(step, 0.0, 0.0)
+        dy = wp.vec3(0.0, step, 0.0)
+        dz = wp.vec3(0.0, 0.0, step)
+        gx = wp.static(distance)(shape, p + dx) - wp.static(distance)(shape, p - dx)
+        gy = wp.static(distance)(shape, p + dy) - wp.static(distance)(shape, p - dy)
+        gz = wp.static(distance)(shape, p + dz) - wp.static(distance)(shape, p - dz)
+        return wp.normalize(wp.vec3(gx, gy, gz))
+
+    return distance, in_wall, outward_normal
+
+
+in_wall = wall_functions()[1]
 
 
 @wp.kernel

@@ -9,6 +9,7 @@ particles, so the cost of walls is that of the wall the fluid touches.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -18,7 +19,7 @@ import warp as wp
 from warpsph.config import Scene
 from warpsph.core.neighbors import GRID_POINT_BYTES
 from warpsph.geometry import box_lattice
-from warpsph.shapes import ContainerGeometry, Shape, container_distance, in_wall, outward_normal
+from warpsph.shapes import ContainerGeometry, Shape, wall_functions
 
 
 @wp.struct
@@ -51,19 +52,26 @@ def wrap_periodic(x: wp.vec3, domain: Domain):
     return out
 
 
-@wp.func
-def keep_inside(shape: Shape, x: wp.vec3, v: wp.vec3, thickness: float):
-    """Move a particle that entered the wall material back to the wall's surface, and drop its
-    velocity into the wall. A safety net for the rare free-surface particle at a wall, whose
-    clamped zero pressure gets no push from the boundary particles; returns (x, v) (m, m/s).
-    """
-    xo = x
-    vo = v
-    if in_wall(shape, x, thickness):
-        n = outward_normal(shape, x, 0.05 * thickness)
-        xo = x - (container_distance(shape, x) + 1.0e-4 * thickness) * n
-        vo = v - wp.max(wp.dot(v, n), 0.0) * n
-    return wp.spatial_vector(xo, vo)
+@functools.cache
+def keep_inside_function(kind: int) -> wp.Function:
+    """keep_inside(shape, x, v, thickness) for a container of ``kind`` (``wall_functions``)."""
+    distance, in_wall, outward_normal = wall_functions(kind)
+
+    @wp.func
+    def keep_inside(shape: Shape, x: wp.vec3, v: wp.vec3, thickness: float):
+        """Move a particle that entered the wall material back to the wall's surface, and drop its
+        velocity into the wall. A safety net for the rare free-surface particle at a wall, whose
+        clamped zero pressure gets no push from the boundary particles; returns (x, v) (m, m/s).
+        """
+        xo = x
+        vo = v
+        if wp.static(in_wall)(shape, x, thickness):
+            n = wp.static(outward_normal)(shape, x, 0.05 * thickness)
+            xo = x - (wp.static(distance)(shape, x) + 1.0e-4 * thickness) * n
+            vo = v - wp.max(wp.dot(v, n), 0.0) * n
+        return wp.spatial_vector(xo, vo)
+
+    return keep_inside
 
 
 def periods(scene: Scene) -> dict[int, float]:

@@ -110,7 +110,7 @@ class Simulation:
         self.origin = np.zeros(3) if container is None else np.asarray(container.bounds()[0])
         speed = self.scheme.sound_speed  # DFSPH: 0, its step bound by the flow (its pressure is solved)
         self.limits = TimeStepLimits.from_scene(scene, sound_speed(scene) if speed is None else speed)
-        self._integrate = integrate_kernel(container is not None, self.terms.periodic)
+        self._integrate = integrate_kernel(None if container is None else self.shape.kind, self.terms.periodic)
         self.steps = 0
         self.emitted = 0
         self.next_id = self.state.count

@@ -6,18 +6,21 @@ import functools
 
 import warp as wp
 
-from warpsph.core.boundaries import Domain, keep_inside, outside, wrap_periodic
+from warpsph.core.boundaries import Domain, keep_inside_function, outside, wrap_periodic
 from warpsph.core.terms import record_block_max
-from warpsph.shapes import Shape
+from warpsph.shapes import BOX, Shape
 from warpsph.timestep import MAX_SPEED2
 
 
 @functools.cache
-def integrate_kernel(walls: bool, periodic: bool) -> wp.Kernel:
+def integrate_kernel(container_kind: int | None, periodic: bool) -> wp.Kernel:
     """Semi-implicit Euler: v ← v + a Δt, then x ← x + v Δt, with Δt = clock[1] (s); positions wrap
-    across periodic faces. A particle that has left the domain (a splash fallen out of an open
+    across periodic faces; inside a container (of ``container_kind``; None: none) a particle that
+    entered the wall is put back on its surface. A particle that has left the domain (a splash fallen out of an open
     container) stays where it left, at rest, as DualSPHysics excludes its "out" particles; it is
     not written to frames."""
+    walls = container_kind is not None
+    keep_inside = keep_inside_function(container_kind if walls else BOX)  # compiled in only with walls
 
     @wp.kernel(enable_backward=False, module="unique")
     def symplectic_euler(
@@ -43,7 +46,7 @@ def integrate_kernel(walls: bool, periodic: bool) -> wp.Kernel:
                 if wp.static(periodic):
                     xi = wrap_periodic(xi, domain)
                 if wp.static(walls):
-                    xv = keep_inside(shape, xi, vi, wall_thickness)
+                    xv = wp.static(keep_inside)(shape, xi, vi, wall_thickness)
                     xi = wp.spatial_top(xv)
                     vi = wp.spatial_bottom(xv)
                 v[i] = vi
