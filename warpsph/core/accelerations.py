@@ -17,7 +17,7 @@ from warpsph.core.neighbors import (
     fluid_neighbor_pair,
     separation,
     wall_count,
-    wall_neighbor,
+    wall_neighbor_pair,
 )
 from warpsph.core.terms import SphParams, Terms, ramped_gravity, record_max
 from warpsph.forces.artificial_viscosity_monaghan1992 import artificial_viscosity_acceleration
@@ -122,6 +122,30 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
                     )  # fmt: skip
         return f
 
+    @wp.func
+    def wall_acceleration(
+        d: wp.vec3, params: SphParams, v_i: wp.vec3, rho_i: float, p_i: float, psi_b: float, v_b: wp.vec3,
+        sums_b: wp.vec2,
+    ):  # fmt: skip
+        """a_ib (m/s²), wall neighbour b's terms at x_i − x_b = d (m): pressure against its Adami
+        2012 pressure, Akinci 2012 friction; zero beyond h."""
+        h = params.support_radius
+        r2 = wp.dot(d, d)
+        f = wp.vec3(0.0)
+        if r2 < h * h:
+            grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
+            if wp.static(with_pressure):
+                p_b = float(0.0)
+                if sums_b[1] > 0.0:
+                    p_b = wp.max(sums_b[0] / sums_b[1], 0.0)
+                f += pressure_acceleration(psi_b, p_i, rho_i, p_b, params.rest_density, grad_w)
+            if wp.static(friction):
+                f += artificial_viscosity_acceleration(
+                    params.wall_friction, params.sound_speed, 0.5 * h,
+                    psi_b, rho_i, params.rest_density, d, v_i - v_b, grad_w,
+                )  # fmt: skip
+        return f
+
     @wp.kernel(enable_backward=False, module="unique")
     def accelerations(
         nbrs: Neighbors,
@@ -146,7 +170,6 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
         p_i = float(0.0)
         if wp.static(with_pressure):
             p_i = pressure[i]
-        h = params.support_radius
         a = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
         if wp.static(half):
             a += accel[i]
@@ -186,23 +209,25 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
                 wp.atomic_sub(accel, j0, f0)
                 wp.atomic_sub(accel, j1, f1)
         if wp.static(boundary):
-            for s in range(wall_count(nbrs, i)):
-                b = wall_neighbor(nbrs, i, s)
-                d = separation(nbrs, xi, wall_x[b])
-                r2 = wp.dot(d, d)
-                if r2 < h * h:
-                    grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
-                    if wp.static(with_pressure):
-                        sums = wall_sums[b]
-                        p_b = float(0.0)
-                        if sums[1] > 0.0:
-                            p_b = wp.max(sums[0] / sums[1], 0.0)
-                        a += pressure_acceleration(wall_psi[b], p_i, rho_i, p_b, params.rest_density, grad_w)
-                    if wp.static(friction):
-                        a += artificial_viscosity_acceleration(
-                            params.wall_friction, params.sound_speed, 0.5 * h,
-                            wall_psi[b], rho_i, params.rest_density, d, vi - wall_v[b], grad_w,
-                        )  # fmt: skip
+            m = wall_count(nbrs, i)
+            for s in range(0, m, 2):  # two wall neighbours a turn, both read before either is used
+                b0, b1, w1 = wall_neighbor_pair(nbrs, i, s, m)
+                y0 = wall_x[b0]
+                y1 = wall_x[b1]
+                psi0 = wall_psi[b0]
+                psi1 = wall_psi[b1]
+                u0 = vi
+                u1 = vi
+                if wp.static(friction):
+                    u0 = wall_v[b0]
+                    u1 = wall_v[b1]
+                sums0 = wp.vec2(0.0)
+                sums1 = wp.vec2(0.0)
+                if wp.static(with_pressure):
+                    sums0 = wall_sums[b0]
+                    sums1 = wall_sums[b1]
+                a += wall_acceleration(separation(nbrs, xi, y0), params, vi, rho_i, p_i, psi0, u0, sums0)
+                a += w1 * wall_acceleration(separation(nbrs, xi, y1), params, vi, rho_i, p_i, psi1, u1, sums1)
         accel[i] = a
         record_max(stats, MAX_ACCEL2, wp.dot(a, a))
 

@@ -178,6 +178,13 @@ def wall_neighbor(nbrs: Neighbors, i: int, s: int):
 
 
 @wp.func
+def wall_neighbor_pair(nbrs: Neighbors, i: int, s: int, count: int):
+    """Row i's wall neighbours s and s + 1 of its ``count``, and the second's weight (as
+    :func:`fluid_neighbor_pair`)."""
+    return wall_neighbor(nbrs, i, s), wall_neighbor(nbrs, i, wp.min(s + 1, count - 1)), float(s + 1 < count)
+
+
+@wp.func
 def record_count(totals: wp.array(dtype=int), slot: int, value: int):
     """totals[slot] = max(totals[slot], value), skipping the atomic when it cannot raise it."""
     if value > totals[slot]:

@@ -13,11 +13,18 @@ import functools
 import warp as wp
 
 from warpsph.core.accelerations import acceleration_kernel, normals_kernel
-from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor_pair, separation, wall_count, wall_neighbor
+from warpsph.core.neighbors import (
+    Neighbors,
+    fluid_count,
+    fluid_neighbor_pair,
+    separation,
+    wall_count,
+    wall_neighbor_pair,
+)
 from warpsph.core.terms import SphParams, Terms, ramped_gravity
 from warpsph.forces.boundary_adami2012 import wall_pressure_term
 from warpsph.forces.pressure import linear_pressure, tait_pressure
-from warpsph.kernels import density_rate_share, spiky, spiky_gradient
+from warpsph.kernels import density_rate_share, spiky
 
 
 @functools.cache
@@ -36,13 +43,14 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
     tait, clamp, boundary, summation = terms.tait, terms.clamp_negative_pressure, terms.boundary, terms.summation
 
     @wp.func
-    def density_share(d: wp.vec3, v_ij: wp.vec3, params: SphParams):
-        """A fluid neighbour's share of ρ_i (summation, kg/m³) or of Dρ_i/Dt (continuity, kg/m³/s)
-        at x_i − x_j = d (m), v_i − v_j = v_ij (m/s)."""
+    def density_share(d: wp.vec3, v_ij: wp.vec3, mass: float, params: SphParams):
+        """A neighbour's share of ρ_i (summation, kg/m³) or of Dρ_i/Dt (continuity, kg/m³/s) at
+        x_i − x_j = d (m), v_i − v_j = v_ij (m/s): of mass m_j for a fluid neighbour, Ψ_b for a wall
+        particle."""
         h = params.support_radius
         if wp.static(summation):
-            return params.mass * spiky(wp.length(d), h)
-        return density_rate_share(d, v_ij, params.mass, params.gradient_scale, h)
+            return mass * spiky(wp.length(d), h)
+        return density_rate_share(d, v_ij, mass, params.gradient_scale, h)
 
     @wp.kernel(enable_backward=False, module="unique")
     def density_and_pressure(
@@ -77,21 +85,27 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
             if wp.static(not summation):
                 v0 = v[j0]
                 v1 = v[j1]
-            share0 = density_share(separation(nbrs, xi, x0), vi - v0, params)
-            share1 = w1 * density_share(separation(nbrs, xi, x1), vi - v1, params)
+            share0 = density_share(separation(nbrs, xi, x0), vi - v0, params.mass, params)
+            share1 = w1 * density_share(separation(nbrs, xi, x1), vi - v1, params.mass, params)
             rho += share0 + share1
             if wp.static(half):
                 wp.atomic_add(pressure, j0, share0)
                 wp.atomic_add(pressure, j1, share1)
         if wp.static(boundary):
-            for s in range(wall_count(nbrs, i)):
-                b = wall_neighbor(nbrs, i, s)
-                d = separation(nbrs, xi, wall_x[b])
-                if wp.static(summation):
-                    rho += wall_psi[b] * spiky(wp.length(d), h)
-                else:
-                    grad_w = params.gradient_scale * spiky_gradient(d, wp.length(d), h)
-                    rho += wall_psi[b] * wp.dot(vi - wall_v[b], grad_w)
+            m = wall_count(nbrs, i)
+            for s in range(0, m, 2):  # two wall neighbours a turn, both read before either is used
+                b0, b1, w1 = wall_neighbor_pair(nbrs, i, s, m)
+                y0 = wall_x[b0]
+                y1 = wall_x[b1]
+                psi0 = wall_psi[b0]
+                psi1 = wall_psi[b1]
+                u0 = vi
+                u1 = vi
+                if wp.static(not summation):
+                    u0 = wall_v[b0]
+                    u1 = wall_v[b1]
+                rho += density_share(separation(nbrs, xi, y0), vi - u0, psi0, params)
+                rho += w1 * density_share(separation(nbrs, xi, y1), vi - u1, psi1, params)
         if wp.static(not summation):
             rho = density[i] + rho * float(clock[1])
         if wp.static(tait):
@@ -104,11 +118,15 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
         pressure[i] = p
         if wp.static(boundary):
             g = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
-            for s in range(wall_count(nbrs, i)):
-                b = wall_neighbor(nbrs, i, s)
-                d = separation(nbrs, xi, wall_x[b])
-                if wp.dot(d, d) < h * h:
-                    wp.atomic_add(wall_sums, b, wall_pressure_term(-d, h, p, rho, g))
+            m = wall_count(nbrs, i)
+            for s in range(0, m, 2):
+                b0, b1, w1 = wall_neighbor_pair(nbrs, i, s, m)
+                d0 = separation(nbrs, xi, wall_x[b0])
+                d1 = separation(nbrs, xi, wall_x[b1])
+                if wp.dot(d0, d0) < h * h:
+                    wp.atomic_add(wall_sums, b0, wall_pressure_term(-d0, h, p, rho, g))
+                if w1 > 0.0 and wp.dot(d1, d1) < h * h:
+                    wp.atomic_add(wall_sums, b1, wall_pressure_term(-d1, h, p, rho, g))
 
     return density_and_pressure
 
