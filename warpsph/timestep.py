@@ -67,8 +67,8 @@ def stable_time_step(max_speed: float, max_accel: float, limits: TimeStepLimits)
     return wp.min(dt, limits.max_dt)
 
 
-@wp.kernel(enable_backward=False)
-def choose_time_step(
+@wp.func
+def advance_clock(
     stats: wp.array(dtype=float),
     clock: wp.array(dtype=wp.float64),
     limits: TimeStepLimits,
@@ -96,6 +96,16 @@ def choose_time_step(
     clock[1] = wp.float64(dt)
     stats[MAX_SPEED2] = 0.0
     stats[MAX_ACCEL2] = 0.0
+
+
+@wp.kernel(enable_backward=False)
+def choose_time_step(
+    stats: wp.array(dtype=float),
+    clock: wp.array(dtype=wp.float64),
+    limits: TimeStepLimits,
+):
+    """After the accelerations: :func:`advance_clock`."""
+    advance_clock(stats, clock, limits)
 
 
 @wp.kernel(enable_backward=False)

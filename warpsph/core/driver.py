@@ -21,17 +21,35 @@ from warpsph.config import Scene
 from warpsph.core.boundaries import Walls, make_domain, periods
 from warpsph.core.emitters import EmitterSchedule
 from warpsph.core.integration import integrate_kernel
-from warpsph.core.neighbors import GridLayout, NeighborSearch
+from warpsph.core.neighbors import GridLayout, NeighborSearch, account_move
 from warpsph.core.state import ParticleState
 from warpsph.core.terms import Terms, make_params, sound_speed, whole_blocks
 from warpsph.device import resolve_device
 from warpsph.schemes.dfsph import DFSPH
 from warpsph.schemes.wcsph import WCSPH
 from warpsph.shapes import ContainerGeometry, Shape
-from warpsph.timestep import TimeStepLimits, choose_time_step
+from warpsph.timestep import TimeStepLimits, advance_clock, choose_time_step
 
 MAX_CHUNK = 64
 MAX_CADENCE = MAX_CHUNK  # most substeps per neighbour-list build in a captured graph
+
+
+@wp.kernel(enable_backward=False)
+def account_travel_and_choose_time_step(
+    stats: wp.array(dtype=float),
+    clock: wp.array(dtype=wp.float64),
+    limits: TimeStepLimits,
+    motion: wp.array(dtype=float),
+    stale: wp.array(dtype=int),
+    totals: wp.array(dtype=int),
+):
+    """For a substep that reuses its lists on a fixed cadence: the last substep's move accounted,
+    recording a use of stale lists (:func:`account_move`), then this substep's Δt
+    (:func:`advance_clock`), in one launch. Nothing between the substep's start and its time step
+    reads the travel, so accounting after the accelerations changes nothing; each one-thread
+    launch cost 4–9 µs of a 0.1 ms substep at 1e4 particles on an H200."""
+    account_move(stats, clock, 1, motion, stale, totals)
+    advance_clock(stats, clock, limits)
 
 
 @dataclass
@@ -189,15 +207,20 @@ class Simulation:
         if self.walls is not None:
             self.walls.move_gates(self.clock)
         if rebuild is None:
-            self.neighbors.account(self.stats, self.clock, check=False)
+            self.neighbors.account(self.stats, self.clock)
             wp.capture_if(self.neighbors.stale, on_true=self._rebuild)
         elif rebuild:
-            self.neighbors.account(self.stats, self.clock, check=False)  # measures the move for the cadence
+            self.neighbors.account(self.stats, self.clock)  # measures the move for the cadence
             self._rebuild()
-        else:
-            self.neighbors.account(self.stats, self.clock, check=True)
         self.scheme.accelerations(self)
-        wp.launch(choose_time_step, 1, inputs=(self.stats, self.clock, self.limits))
+        if rebuild is False:  # the move is accounted with the time step
+            nbrs = self.neighbors
+            wp.launch(
+                account_travel_and_choose_time_step, 1,
+                inputs=(self.stats, self.clock, self.limits), outputs=(nbrs.motion, nbrs.stale, nbrs.totals),
+            )  # fmt: skip
+        else:
+            wp.launch(choose_time_step, 1, inputs=(self.stats, self.clock, self.limits))
         self.scheme.correct(self)
         wp.launch(
             self._integrate,

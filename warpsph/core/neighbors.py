@@ -245,8 +245,8 @@ def fill_lists(
         stale[0] = 0
 
 
-@wp.kernel(enable_backward=False)
-def account_travel(
+@wp.func
+def account_move(
     stats: wp.array(dtype=float),
     clock: wp.array(dtype=wp.float64),
     check: int,
@@ -254,12 +254,11 @@ def account_travel(
     stale: wp.array(dtype=int),
     totals: wp.array(dtype=int),
 ):
-    """At the start of a substep: add the last substep's farthest move, (|v|max + the fastest gate's
-    speed) Δt (m; |v|max of the velocities the integrator moved the particles with, so a solved
-    pressure's push is in it), to the distance since the build, keep the largest such move since
-    the driver cleared it, and flag the lists stale once the distance passes s/2; with ``check``,
-    record that stale lists are being used (a graph's fixed cadence, which the driver then
-    shortens)."""
+    """Add the last substep's farthest move, (|v|max + the fastest gate's speed) Δt (m; |v|max of
+    the velocities the integrator moved the particles with, so a solved pressure's push is in it),
+    to the distance since the build, keep the largest such move since the driver cleared it, and
+    flag the lists stale once the distance passes s/2; with ``check``, record that stale lists are
+    being used (a graph's fixed cadence, which the driver then shortens)."""
     move = (wp.sqrt(stats[MAX_SPEED2]) + motion[WALL_SPEED]) * float(clock[1])
     travel = motion[TRAVEL] + move
     motion[TRAVEL] = travel
@@ -268,6 +267,18 @@ def account_travel(
         stale[0] = 1
     if check != 0 and stale[0] != 0:
         totals[5] = 1
+
+
+@wp.kernel(enable_backward=False)
+def account_travel(
+    stats: wp.array(dtype=float),
+    clock: wp.array(dtype=wp.float64),
+    motion: wp.array(dtype=float),
+    stale: wp.array(dtype=int),
+    totals: wp.array(dtype=int),
+):
+    """At the start of a substep: :func:`account_move`, without recording a use of stale lists."""
+    account_move(stats, clock, 0, motion, stale, totals)
 
 
 class NeighborSearch:
@@ -353,14 +364,13 @@ class NeighborSearch:
         totals = self.totals.numpy()
         return bool(totals[2]), bool(totals[5])
 
-    def account(self, stats: wp.array, clock: wp.array, check: bool) -> None:
-        """Add the last substep's move to the travel since the build (see :func:`account_travel`);
-        ``check``: the lists are used whether stale or not, and their use while stale is recorded
-        (the driver then redoes the chunk rebuilding more often)."""
+    def account(self, stats: wp.array, clock: wp.array) -> None:
+        """Add the last substep's move to the travel since the build, before a build or the device
+        flag's choice of one (:func:`account_move`; a substep that reuses its lists on a cadence
+        accounts with its time step, ``account_travel_and_choose_time_step``)."""
         wp.launch(
-            account_travel, 1, inputs=(stats, clock, int(check)), outputs=(self.motion, self.stale, self.totals),
-            device=self.device,
-        )  # fmt: skip
+            account_travel, 1, inputs=(stats, clock), outputs=(self.motion, self.stale, self.totals), device=self.device
+        )
 
     def clear_overflow(self) -> None:
         self.totals[2:].zero_()
