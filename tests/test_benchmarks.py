@@ -5,7 +5,7 @@ import collections
 import numpy as np
 import warp as wp
 
-from pipelines import bench_reductions
+from pipelines import bench_list_builds, bench_reductions
 from pipelines.bench_wcsph import bench_size, cube_scene
 from pipelines.profile_substep import host_timed_launches
 from warpsph.run import build_solver
@@ -40,3 +40,13 @@ def test_the_reduction_benchmark_finds_the_same_maximum_every_way():
     the numpy maximum, for a count that is not a whole number of blocks."""
     row = bench_reductions.bench_size(1000, wp.get_device("cpu"), np.random.default_rng(0))
     assert row.rstrip(" |").endswith("True")
+
+
+def test_the_list_build_benchmark_times_a_chunk_at_every_cadence():
+    """Every cadence from 1 to 64 substeps a build gets its chunk (on the CPU substep by substep),
+    and the build's cost is the same slope on every row."""
+    rows = bench_list_builds.bench(6, "cpu", 1)
+    assert [r["cadence"] for r in rows] == list(bench_list_builds.CADENCES)
+    assert all(r["ms_per_substep"] > 0.0 for r in rows)
+    slope = (rows[0]["ms_per_substep"] - rows[-1]["ms_per_substep"]) / (1.0 - 1.0 / 64)
+    assert all(r["ms_per_build"] == slope for r in rows)
