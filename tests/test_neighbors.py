@@ -163,6 +163,28 @@ def test_periodic_slab_front_within_two_percent_of_the_walled_slab():
     assert abs(fronts["periodic"] / fronts["walls"] - 1.0) < 0.02
 
 
+def test_surface_normals_from_the_lists_match_akinci_eq_3(lists_kind):
+    """n_i = h Σ_j m/ρ_j ∇W_poly6(x_i − x_j) (Akinci 2013 eq. 3) against numpy over every fluid
+    pair of a jittered block, on the CPU's half lists and on a GPU's full lists (rows of every
+    length modulo the four neighbours a GPU pass reads a turn)."""
+    scene = box_scene(jitter=0.2, block_max=(0.06, 0.06, 0.06), surface_tension={"coefficient": 0.05})
+    sim = build_solver(scene)
+    sim._rebuild()
+    if lists_kind == "full":
+        assert set(np.unique(sim.neighbors.view.count.numpy()[: sim.count] % 4)) == {0, 1, 2, 3}
+    sim.scheme.accelerations(sim)
+    x = sim.field("position").astype(np.float64)
+    rho = sim.field("density").astype(np.float64)
+    h, mass = 2 * DX, float(sim.params.mass)
+    d = x[:, None] - x[None]
+    r2 = (d**2).sum(-1, keepdims=True)
+    grad = np.where(r2 < h * h, -945.0 / (32.0 * np.pi * h**9) * (h * h - r2) ** 2 * d, 0.0)
+    expected = h * (mass / rho[None, :, None] * grad).sum(1)
+    normals = sim.state.normal.numpy()[: sim.count]
+    assert np.linalg.norm(expected, axis=1).max() > 0.3  # the block's surface is in it
+    np.testing.assert_allclose(normals, expected, atol=1e-4)
+
+
 @pytest.mark.parametrize("ramp", [False, True])
 def test_wall_forces_from_the_lists_equal_a_full_wall_pass(ramp, lists_kind):
     """Densities and accelerations against numpy over every particle and every wall particle
@@ -173,8 +195,8 @@ def test_wall_forces_from_the_lists_equal_a_full_wall_pass(ramp, lists_kind):
     sim = build_solver(scene)  # sizes the lists
     sim._rebuild()  # builds them and gathers the state in their order
     assert sim.neighbors.half == (lists_kind == "half")
-    if lists_kind == "full":
-        assert set(np.unique(sim.neighbors.view.count.numpy()[: sim.count] % 2)) == {0, 1}
+    if lists_kind == "full":  # a GPU's pass reads four fluid neighbours a turn: rows of every tail
+        assert set(np.unique(sim.neighbors.view.count.numpy()[: sim.count] % 4)) == {0, 1, 2, 3}
     if ramp:
         sim.clock.assign(np.array([0.25, 0.0, 1.0]))  # g(T/2) = ½ g (Adami 2012 §6.1)
     sim.scheme.accelerations(sim)

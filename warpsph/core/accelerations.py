@@ -14,7 +14,8 @@ import warp as wp
 from warpsph.core.neighbors import (
     Neighbors,
     fluid_count,
-    fluid_neighbor_pair,
+    fluid_neighbor_quad,
+    neighbours_a_turn,
     separation,
     wall_count,
     wall_neighbor_pair,
@@ -34,6 +35,15 @@ def normals_kernel(half: bool) -> wp.Kernel:
 
     ``half`` (pairs listed once, threads run in order): ``normal`` starts zeroed and collects the
     shares of earlier rows; each pair adds j's share to row j."""
+    turn = neighbours_a_turn(half)
+
+    @wp.func
+    def normal_shares(nbrs: Neighbors, xi: wp.vec3, rho_i: float, xj: wp.vec3, rho_j: float, params: SphParams):
+        """Fluid neighbour j's share of n_i, and i's of n_j (for half lists)."""
+        d = separation(nbrs, xi, xj)
+        r2 = wp.dot(d, d)
+        h, m = params.support_radius, params.mass
+        return surface_normal_term(d, r2, h, m, rho_j), surface_normal_term(-d, r2, h, m, rho_i)
 
     @wp.kernel(enable_backward=False, module="unique")
     def surface_normals(
@@ -45,27 +55,33 @@ def normals_kernel(half: bool) -> wp.Kernel:
     ):
         i = wp.tid()
         xi = x[i]
-        h = params.support_radius
+        rho_i = density[i]
         n = wp.vec3(0.0)
         if wp.static(half):
             n = normal[i]
         c = fluid_count(nbrs, i)
-        for s in range(0, c, 2):  # two neighbours a turn, both read before either is used (zero beyond h)
-            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
+        for s in range(0, c, turn):  # the turn's neighbours all read before any is used (zero beyond h)
+            j0, j1, j2, j3, w1, w2, w3 = fluid_neighbor_quad(nbrs, i, s, c)
             x0 = x[j0]
             x1 = x[j1]
             rho0 = density[j0]
             rho1 = density[j1]
-            d0 = separation(nbrs, xi, x0)
-            d1 = separation(nbrs, xi, x1)
-            r0 = wp.dot(d0, d0)
-            r1 = wp.dot(d1, d1)
-            n += surface_normal_term(d0, r0, h, params.mass, rho0) + w1 * surface_normal_term(
-                d1, r1, h, params.mass, rho1
-            )
-            if wp.static(half):
-                wp.atomic_add(normal, j0, surface_normal_term(-d0, r0, h, params.mass, density[i]))
-                wp.atomic_add(normal, j1, w1 * surface_normal_term(-d1, r1, h, params.mass, density[i]))
+            x2, x3, rho2, rho3 = x1, x1, rho1, rho1
+            if wp.static(turn == 4):
+                x2 = x[j2]
+                x3 = x[j3]
+                rho2 = density[j2]
+                rho3 = density[j3]
+            n0, back0 = normal_shares(nbrs, xi, rho_i, x0, rho0, params)
+            n1, back1 = normal_shares(nbrs, xi, rho_i, x1, rho1, params)
+            n += n0 + w1 * n1
+            if wp.static(turn == 4):
+                n2, back2 = normal_shares(nbrs, xi, rho_i, x2, rho2, params)
+                n3, back3 = normal_shares(nbrs, xi, rho_i, x3, rho3, params)
+                n += w2 * n2 + w3 * n3
+            if wp.static(half):  # (two a turn)
+                wp.atomic_add(normal, j0, back0)
+                wp.atomic_add(normal, j1, w1 * back1)
         normal[i] = n
 
     return surface_normals
@@ -88,6 +104,8 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
         terms.surface_only,
     )
     boundary, friction = terms.boundary, terms.wall_friction
+    # with surface tension's terms four neighbours a turn cost the 1 M box 10 % (registers; H200)
+    turn = 2 if tension else neighbours_a_turn(half)
 
     @wp.func
     def pair_acceleration(
@@ -146,6 +164,21 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
                 )  # fmt: skip
         return f
 
+    @wp.func
+    def neighbour_state(
+        j: int, x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), density: wp.array(dtype=float),
+        pressure: wp.array(dtype=float), normal: wp.array(dtype=wp.vec3),
+    ):  # fmt: skip
+        """What the pair terms read of fluid neighbour j: x (m), v (m/s), ρ (kg/m³), p (Pa; 0
+        without pressure) and n (0 without surface tension)."""
+        p = float(0.0)
+        if wp.static(with_pressure):
+            p = pressure[j]
+        n = wp.vec3(0.0)
+        if wp.static(tension):
+            n = normal[j]
+        return x[j], v[j], density[j], p, n
+
     @wp.kernel(enable_backward=False, module="unique")
     def accelerations(
         nbrs: Neighbors,
@@ -180,32 +213,34 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
             if wp.static(surface_only):
                 surface_i = wp.length(n_i) > params.surface_threshold
         c = fluid_count(nbrs, i)
-        for s in range(0, c, 2):  # two neighbours a turn, both read before either is used
-            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
-            x0 = x[j0]
-            x1 = x[j1]
-            v0 = v[j0]
-            v1 = v[j1]
-            rho0 = density[j0]
-            rho1 = density[j1]
-            p0 = float(0.0)
-            p1 = float(0.0)
-            if wp.static(with_pressure):
-                p0 = pressure[j0]
-                p1 = pressure[j1]
-            n0 = wp.vec3(0.0)
-            n1 = wp.vec3(0.0)
-            if wp.static(tension):
-                n0 = normal[j0]
-                n1 = normal[j1]
+        for s in range(0, c, turn):  # neighbours of a turn all read before any is used
+            j0, j1, j2, j3, w1, w2, w3 = fluid_neighbor_quad(nbrs, i, s, c)
+            x0, v0, rho0, p0, n0 = neighbour_state(j0, x, v, density, pressure, normal)
+            x1, v1, rho1, p1, n1 = neighbour_state(j1, x, v, density, pressure, normal)
+            x2, v2, rho2, p2, n2 = x1, v1, rho1, p1, n1
+            x3, v3, rho3, p3, n3 = x1, v1, rho1, p1, n1
+            if wp.static(turn == 4):
+                x2, v2, rho2, p2, n2 = neighbour_state(j2, x, v, density, pressure, normal)
+                x3, v3, rho3, p3, n3 = neighbour_state(j3, x, v, density, pressure, normal)
             f0 = pair_acceleration(separation(nbrs, xi, x0), params, vi, rho_i, p_i, n_i, surface_i, v0, rho0, p0, n0)
             f1 = wp.vec3(0.0)
-            if w1 > 0.0:  # not past the row's end (whose wasted pair costs a CPU's half lists ~4 %)
+            f2 = wp.vec3(0.0)
+            f3 = wp.vec3(0.0)
+            if w1 > 0.0:  # not past the row's end (a wasted pair costs a CPU's half lists ~4 %)
                 f1 = pair_acceleration(
                     separation(nbrs, xi, x1), params, vi, rho_i, p_i, n_i, surface_i, v1, rho1, p1, n1
                 )
-            a += f0 + f1
-            if wp.static(half):
+            if wp.static(turn == 4):
+                if w2 > 0.0:
+                    f2 = pair_acceleration(
+                        separation(nbrs, xi, x2), params, vi, rho_i, p_i, n_i, surface_i, v2, rho2, p2, n2
+                    )
+                if w3 > 0.0:
+                    f3 = pair_acceleration(
+                        separation(nbrs, xi, x3), params, vi, rho_i, p_i, n_i, surface_i, v3, rho3, p3, n3
+                    )
+            a += (f0 + f1) + (f2 + f3)
+            if wp.static(half):  # (two a turn)
                 wp.atomic_sub(accel, j0, f0)
                 wp.atomic_sub(accel, j1, f1)
         if wp.static(boundary):

@@ -167,6 +167,32 @@ def fluid_neighbor_pair(nbrs: Neighbors, i: int, s: int, count: int):
     return fluid_neighbor(nbrs, i, s), fluid_neighbor(nbrs, i, wp.min(s + 1, count - 1)), float(s + 1 < count)
 
 
+def neighbours_a_turn(half: bool) -> int:
+    """Fluid neighbours a pass reads a turn before using any (:func:`fluid_neighbor_quad`): four on
+    a GPU, where each thread's chain of loads is what a pass waits for (1e4–1e6 particles on an
+    H200, against two: +1–5 %, and +5 % with surface tension at 1e4); two with half lists on the
+    CPU, whose one thread pays for the turn's wasted neighbours past a row's end (four cost its 64 k
+    box 13 %)."""
+    return 2 if half else 4
+
+
+@wp.func
+def fluid_neighbor_quad(nbrs: Neighbors, i: int, s: int, count: int):
+    """Row i's fluid neighbours s … s + 3 of its ``count`` and the weights of the last three: 1, or
+    0 past the row's end, where they repeat the row's last (a pass of two a turn leaves the last
+    two unread)."""
+    last = count - 1
+    return (
+        fluid_neighbor(nbrs, i, s),
+        fluid_neighbor(nbrs, i, wp.min(s + 1, last)),
+        fluid_neighbor(nbrs, i, wp.min(s + 2, last)),
+        fluid_neighbor(nbrs, i, wp.min(s + 3, last)),
+        float(s + 1 < count),
+        float(s + 2 < count),
+        float(s + 3 < count),
+    )
+
+
 @wp.func
 def wall_count(nbrs: Neighbors, i: int):
     return wp.min(nbrs.wall_count[i], nbrs.wall_slots)

@@ -16,7 +16,8 @@ from warpsph.core.accelerations import acceleration_kernel, normals_kernel
 from warpsph.core.neighbors import (
     Neighbors,
     fluid_count,
-    fluid_neighbor_pair,
+    fluid_neighbor_quad,
+    neighbours_a_turn,
     separation,
     wall_count,
     wall_neighbor_pair,
@@ -41,6 +42,7 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
     pair shares of earlier rows (each share is the same from both sides) until the row's own p.
     """
     tait, clamp, boundary, summation = terms.tait, terms.clamp_negative_pressure, terms.boundary, terms.summation
+    turn = neighbours_a_turn(half)
 
     @wp.func
     def density_share(d: wp.vec3, v_ij: wp.vec3, mass: float, params: SphParams):
@@ -76,8 +78,8 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
         if wp.static(half):
             rho += pressure[i]
         c = fluid_count(nbrs, i)
-        for s in range(0, c, 2):  # two neighbours a turn, both read before either is used
-            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
+        for s in range(0, c, turn):  # the turn's neighbours all read before any is used
+            j0, j1, j2, j3, w1, w2, w3 = fluid_neighbor_quad(nbrs, i, s, c)
             x0 = x[j0]
             x1 = x[j1]
             v0 = vi
@@ -85,10 +87,20 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
             if wp.static(not summation):
                 v0 = v[j0]
                 v1 = v[j1]
+            x2, x3, v2, v3 = x1, x1, v1, v1
+            if wp.static(turn == 4):
+                x2 = x[j2]
+                x3 = x[j3]
+                if wp.static(not summation):
+                    v2 = v[j2]
+                    v3 = v[j3]
             share0 = density_share(separation(nbrs, xi, x0), vi - v0, params.mass, params)
             share1 = w1 * density_share(separation(nbrs, xi, x1), vi - v1, params.mass, params)
             rho += share0 + share1
-            if wp.static(half):
+            if wp.static(turn == 4):
+                rho += w2 * density_share(separation(nbrs, xi, x2), vi - v2, params.mass, params)
+                rho += w3 * density_share(separation(nbrs, xi, x3), vi - v3, params.mass, params)
+            if wp.static(half):  # (two a turn)
                 wp.atomic_add(pressure, j0, share0)
                 wp.atomic_add(pressure, j1, share1)
         if wp.static(boundary):
