@@ -42,11 +42,18 @@ def test_the_reduction_benchmark_finds_the_same_maximum_every_way():
     assert row.rstrip(" |").endswith("True")
 
 
-def test_the_list_build_benchmark_times_a_chunk_at_every_cadence():
-    """Every cadence from 1 to 64 substeps a build gets its chunk (on the CPU substep by substep),
-    and the build's cost is the same slope on every row."""
+def test_the_list_build_benchmark_builds_the_lists_every_cadence_substeps(monkeypatch):
+    """A timed chunk at cadence c builds the lists 64 / c times (on the CPU substep by substep, as
+    a GPU's graphs do), and the benchmark reports a row for every cadence."""
+    solver = build_solver(cube_scene(6, True, False, "cpu"))
+    solver.set_frame_end(1.0e9)
+    builds = []
+    rebuild = solver._rebuild
+    monkeypatch.setattr(solver, "_rebuild", lambda: (builds.append(1), rebuild()))
+    for cadence in bench_list_builds.CADENCES:
+        builds.clear()
+        bench_list_builds.run_at_cadence(solver, cadence)
+        assert len(builds) == 64 // cadence, cadence
     rows = bench_list_builds.bench(6, "cpu", 1)
     assert [r["cadence"] for r in rows] == list(bench_list_builds.CADENCES)
     assert all(r["ms_per_substep"] > 0.0 for r in rows)
-    slope = (rows[0]["ms_per_substep"] - rows[-1]["ms_per_substep"]) / (1.0 - 1.0 / 64)
-    assert all(r["ms_per_build"] == slope for r in rows)
