@@ -16,9 +16,9 @@ from warpsph.timestep import MAX_SPEED2
 def integrate_kernel(container_kind: int | None, periodic: bool) -> wp.Kernel:
     """Semi-implicit Euler: v ← v + a Δt, then x ← x + v Δt, with Δt = clock[1] (s); positions wrap
     across periodic faces; inside a container (of ``container_kind``; None: none) a particle that
-    entered the wall is put back on its surface. A particle that has left the domain (a splash fallen out of an open
-    container) stays where it left, at rest, as DualSPHysics excludes its "out" particles; it is
-    not written to frames."""
+    entered the wall is put back on its surface. A particle that has left the domain (a splash
+    fallen out of an open container) stays where it left, at rest, as DualSPHysics excludes its
+    "out" particles; it is not written to frames."""
     walls = container_kind is not None
     keep_inside = keep_inside_function(container_kind if walls else BOX)  # compiled in only with walls
 
