@@ -7,6 +7,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.config import scene_from_dict
+from warpsph.core.accelerations import acceleration_kernel
 from warpsph.core.driver import Simulation
 
 MUELLER_VISCOSITY = re.compile(r"(?<![A-Za-z_])viscosity_acceleration")
@@ -42,15 +43,21 @@ def make(s) -> Simulation:
     return stepped(Simulation(s, x, np.zeros_like(x)))
 
 
+def accelerations_of(solver: Simulation):
+    """The accelerations kernel the solver's WCSPH launches."""
+    nbrs = solver.neighbors
+    return acceleration_kernel(solver.terms, True, nbrs.half, nbrs.lanes(solver.count))
+
+
 def test_surface_tension_off_compiles_no_surface_tension_and_allocates_no_normals():
     plain = make(scene())
     assert plain.state.normal is None and plain.walls is None
-    source = generated_source(plain.scheme._accelerations)
+    source = generated_source(accelerations_of(plain))
     assert "surface_tension_acceleration" not in source
     assert not MUELLER_VISCOSITY.search(source)  # not the artificial_viscosity_acceleration's name either
 
     tension = make(scene(surface_tension={"coefficient": 0.1}, viscosity=0.01))
     assert tension.state.normal is not None and tension.state.normal.shape == (200,)
-    source = generated_source(tension.scheme._accelerations)
+    source = generated_source(accelerations_of(tension))
     assert "surface_tension_acceleration" in source and MUELLER_VISCOSITY.search(source)
-    assert plain.scheme._accelerations is not tension.scheme._accelerations
+    assert accelerations_of(plain) is not accelerations_of(tension)

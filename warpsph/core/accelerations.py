@@ -15,7 +15,9 @@ from warpsph.core.neighbors import (
     Neighbors,
     fluid_count,
     fluid_neighbor_quad,
+    lane_group_sum_vec3,
     neighbours_a_turn,
+    row_of_thread,
     separation,
     wall_count,
     wall_neighbor_pair,
@@ -30,11 +32,12 @@ from warpsph.timestep import MAX_ACCEL2
 
 
 @functools.cache
-def normals_kernel(half: bool) -> wp.Kernel:
+def normals_kernel(half: bool, lanes: int = 1) -> wp.Kernel:
     """Akinci 2013 eq. 3: n_i = h Σ_j m_j/ρ_j ∇W_ij (points into the fluid, |n| ~ 1 at the surface).
 
     ``half`` (pairs listed once, threads run in order): ``normal`` starts zeroed and collects the
-    shares of earlier rows; each pair adds j's share to row j."""
+    shares of earlier rows; each pair adds j's share to row j. ``lanes`` threads share a row
+    (:func:`~warpsph.core.neighbors.row_of_thread`)."""
     turn = neighbours_a_turn(half)
 
     @wp.func
@@ -53,14 +56,14 @@ def normals_kernel(half: bool) -> wp.Kernel:
         params: SphParams,
         normal: wp.array(dtype=wp.vec3),
     ):
-        i = wp.tid()
+        i, lane = row_of_thread(wp.tid(), lanes)
         xi = x[i]
         rho_i = density[i]
         n = wp.vec3(0.0)
         if wp.static(half):
             n = normal[i]
         c = fluid_count(nbrs, i)
-        for s in range(0, c, turn):  # the turn's neighbours all read before any is used (zero beyond h)
+        for s in range(lane * turn, c, lanes * turn):  # a turn's neighbours all read before any is used (0 past h)
             j0, j1, j2, j3, w1, w2, w3 = fluid_neighbor_quad(nbrs, i, s, c)
             x0 = x[j0]
             x1 = x[j1]
@@ -82,17 +85,21 @@ def normals_kernel(half: bool) -> wp.Kernel:
             if wp.static(half):  # (two a turn)
                 wp.atomic_add(normal, j0, back0)
                 wp.atomic_add(normal, j1, w1 * back1)
-        normal[i] = n
+        if wp.static(lanes > 1):
+            n = lane_group_sum_vec3(n, lanes)
+        if lane == 0:
+            normal[i] = n
 
     return surface_normals
 
 
 @functools.cache
-def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Kernel:
+def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: int = 1) -> wp.Kernel:
     """a_i = g + (pressure) + (viscosity) + (artificial viscosity) + (surface tension) + (walls), m/s².
 
     ``half`` (pairs listed once, threads run in order): ``accel`` starts zeroed and collects the
     opposite pair forces of earlier rows (equal masses: a_j −= a_ij, each term is antisymmetric).
+    ``lanes`` threads share a row (:func:`~warpsph.core.neighbors.row_of_thread`).
 
     Wall pressure p_b is Adami 2012 eq. 27, accumulated by the scheme's density pass into
     ``wall_sums`` = (Σ_f (p_f + ρ_f g·r_bf) W_bf, Σ_f W_bf) for the walls fluid touches.
@@ -196,14 +203,16 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
         accel: wp.array(dtype=wp.vec3),
         stats: wp.array(dtype=float),
     ):
-        i = wp.tid()
+        i, lane = row_of_thread(wp.tid(), lanes)
         xi = x[i]
         vi = v[i]
         rho_i = density[i]
         p_i = float(0.0)
         if wp.static(with_pressure):
             p_i = pressure[i]
-        a = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
+        a = wp.vec3(0.0)
+        if lane == 0:
+            a = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
         if wp.static(half):
             a += accel[i]
         surface_i = bool(True)
@@ -213,7 +222,7 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
             if wp.static(surface_only):
                 surface_i = wp.length(n_i) > params.surface_threshold
         c = fluid_count(nbrs, i)
-        for s in range(0, c, turn):  # neighbours of a turn all read before any is used
+        for s in range(lane * turn, c, lanes * turn):  # neighbours of a turn all read before any is used
             j0, j1, j2, j3, w1, w2, w3 = fluid_neighbor_quad(nbrs, i, s, c)
             x0, v0, rho0, p0, n0 = neighbour_state(j0, x, v, density, pressure, normal)
             x1, v1, rho1, p1, n1 = neighbour_state(j1, x, v, density, pressure, normal)
@@ -245,7 +254,7 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
                 wp.atomic_sub(accel, j1, f1)
         if wp.static(boundary):
             m = wall_count(nbrs, i)
-            for s in range(0, m, 2):  # two wall neighbours a turn, both read before either is used
+            for s in range(2 * lane, m, 2 * lanes):  # two wall neighbours a turn, read before either is used
                 b0, b1, w1 = wall_neighbor_pair(nbrs, i, s, m)
                 y0 = wall_x[b0]
                 y1 = wall_x[b1]
@@ -263,7 +272,10 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool) -> wp.Ker
                     sums1 = wall_sums[b1]
                 a += wall_acceleration(separation(nbrs, xi, y0), params, vi, rho_i, p_i, psi0, u0, sums0)
                 a += w1 * wall_acceleration(separation(nbrs, xi, y1), params, vi, rho_i, p_i, psi1, u1, sums1)
-        accel[i] = a
-        record_max(stats, MAX_ACCEL2, wp.dot(a, a))
+        if wp.static(lanes > 1):
+            a = lane_group_sum_vec3(a, lanes)
+        if lane == 0:
+            accel[i] = a
+            record_max(stats, MAX_ACCEL2, wp.dot(a, a))
 
     return accelerations

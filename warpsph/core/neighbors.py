@@ -37,6 +37,9 @@ LIST_HEADROOM = 1.25  # list slots over the fullest row measured
 # than its lattice (on an H200 the boxed cube's fullest wall row went from 22 to 29–30 at 1e6–1e7)
 WALL_HEADROOM = 1.5
 SKIN = 0.1  # list radius h (1 + SKIN)
+# a GPU pass over at most this many rows an SM runs ``SMALL_COUNT_LANES`` threads a row (NeighborSearch.lanes)
+SMALL_COUNT_ROWS_PER_SM = 400
+SMALL_COUNT_LANES = 4
 # device bytes a hash grid keeps per point: cells and ids, each 2 × 1.5 int32 rows a point (Warp's
 # hash_grid_reserve: a radix sort's double buffer, 1.5 × the points reserved)
 GRID_POINT_BYTES = 24
@@ -194,6 +197,40 @@ def fluid_neighbor_quad(nbrs: Neighbors, i: int, s: int, count: int):
 
 
 @wp.func
+def row_of_thread(t: int, lanes: int):
+    """The row (particle) of thread t of a pass run with ``lanes`` threads a row, and t's lane in
+    it: a row's lanes sit side by side in one warp. Lane l takes the row's turns l, l + lanes, …
+    and the lanes' parts are summed (:func:`lane_group_sum`)."""
+    i = t // lanes
+    return i, t - i * lanes
+
+
+# lanes of a warp that share a row: each adds its part, then every lane of the group has the total
+_LANE_GROUP_SUM = """
+#if defined(__CUDA_ARCH__)
+    const unsigned lane = threadIdx.x & 31u;
+    const unsigned group = ((1u << lanes) - 1u) << (lane & ~(unsigned)(lanes - 1));
+    for (int offset = 1; offset < lanes; offset <<= 1)
+        x += __shfl_xor_sync(group, x, offset);
+#endif
+    return x;
+"""
+
+
+@wp.func_native(_LANE_GROUP_SUM)
+def lane_group_sum(x: float, lanes: int) -> float:
+    """Σ x over the ``lanes`` adjacent threads of a warp that share a row (a power of two up to 16;
+    their rows' threads are launched side by side, ``lanes`` a row); x itself on the CPU."""
+    ...
+
+
+@wp.func
+def lane_group_sum_vec3(v: wp.vec3, lanes: int):
+    """:func:`lane_group_sum` of each component of a vector."""
+    return wp.vec3(lane_group_sum(v[0], lanes), lane_group_sum(v[1], lanes), lane_group_sum(v[2], lanes))
+
+
+@wp.func
 def wall_count(nbrs: Neighbors, i: int):
     return wp.min(nbrs.wall_count[i], nbrs.wall_slots)
 
@@ -328,7 +365,9 @@ class NeighborSearch:
         spacing: float | None = None,
     ):
         self.layout, self.h, self.device, self.capacity = layout, support_radius, device, capacity
-        self.half = self.HALF_ON_CPU and not wp.get_device(device).is_cuda
+        self.is_cuda = wp.get_device(device).is_cuda
+        self.sm_count = wp.get_device(device).sm_count if self.is_cuda else 0
+        self.half = self.HALF_ON_CPU and not self.is_cuda
         self.radius = support_radius * (1.0 + SKIN)
         # a row's neighbours once the fluid leaves its lattice (sizes the fluid lists from the start)
         self.settled = settled_neighbours(spacing or 0.5 * support_radius, self.radius)
@@ -375,6 +414,15 @@ class NeighborSearch:
                         self.new_index, self.view),
                 outputs=(self.totals, self.motion, self.stale),
             )  # fmt: skip
+
+    def lanes(self, count: int) -> int:
+        """Threads a row for the passes over ``count`` rows. At one thread a row, each a chain of
+        dependent loads, a pass over a few rows an SM leaves the GPU waiting: on an H200 (132 SMs),
+        four threads a row ran the box 1.5× faster at 1e4 rows and 1.2× at 5e4, two 5 % slower
+        at 1e5. The CPU runs one thread a row (its lanes could not share their sums)."""
+        if self.is_cuda and count <= SMALL_COUNT_ROWS_PER_SM * self.sm_count:
+            return SMALL_COUNT_LANES
+        return 1
 
     def invalidate(self) -> None:
         """Ask for a rebuild at the next substep (particles were added, or the lists were resized)."""

@@ -393,8 +393,6 @@ class DFSPH:
         self.terms, self.half, self.settings, self.rest_density = terms, half, settings, rest_density
         boundary = terms.boundary
         self._factor = density_factor_kernel(boundary, half)
-        self._normals = normals_kernel(half) if terms.surface_tension else None
-        self._accelerations = acceleration_kernel(terms, with_pressure=False, half=half)
         self._change = pressure_change_kernel(boundary, half)
         with wp.ScopedDevice(device):
             self.alpha = wp.zeros(state.capacity, dtype=float)
@@ -435,6 +433,7 @@ class DFSPH:
     def accelerations(self, sim) -> None:
         """ρ, α, the divergence-free solve on v, then the non-pressure accelerations in ``accel``."""
         st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.state.count
+        lanes = sim.neighbors.lanes(n)
         if self.half:
             for array in (st.density, st.accel, self.alpha, self.neighbours):
                 array.zero_()
@@ -442,17 +441,18 @@ class DFSPH:
             self._factor, n, inputs=(nbrs, st.x, walls.x, walls.v, walls.psi, sim.params),
             outputs=(st.density, st.accel, self.alpha, self.neighbours, self.wall_gradient, self.wall_flux),
         )  # fmt: skip
-        if self._normals is not None:
+        if self.terms.surface_tension:
             if self.half:
                 st.normal.zero_()
-            wp.launch(self._normals, n, inputs=(nbrs, st.x, st.density, sim.params, st.normal))
+            normals = normals_kernel(self.half, lanes)
+            wp.launch(normals, lanes * n, inputs=(nbrs, st.x, st.density, sim.params, st.normal))
         if self.settings.divergence:
             self._solve(sim, self.divergence_solve, st.v)
         if self.half:
             st.accel.zero_()
         wp.launch(
-            self._accelerations,
-            n,
+            acceleration_kernel(self.terms, False, self.half, lanes),
+            lanes * n,
             inputs=(nbrs, st.x, st.v, st.density, st.pressure, st.normal, walls.x, walls.v, walls.psi, walls.sums,
                     sim.params, sim.clock),
             outputs=(st.accel, sim.stats),

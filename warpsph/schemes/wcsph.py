@@ -17,7 +17,9 @@ from warpsph.core.neighbors import (
     Neighbors,
     fluid_count,
     fluid_neighbor_quad,
+    lane_group_sum,
     neighbours_a_turn,
+    row_of_thread,
     separation,
     wall_count,
     wall_neighbor_pair,
@@ -29,7 +31,7 @@ from warpsph.kernels import density_rate_share, spiky
 
 
 @functools.cache
-def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
+def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
     """ρ_i of every fluid particle, then p_i from the EOS (Pa), then p_i's share of the pressure of
     each wall particle within h (Adami 2012 eq. 27, gravity ramped as the fluid feels it).
 
@@ -40,6 +42,7 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
     1992, eq. 2.15), Δt = clock[1] being the step that just moved the particles with these velocities.
     ``half`` (pairs listed once, threads run in order): ``pressure`` starts zeroed and collects the
     pair shares of earlier rows (each share is the same from both sides) until the row's own p.
+    ``lanes`` threads share a row (:func:`~warpsph.core.neighbors.row_of_thread`).
     """
     tait, clamp, boundary, summation = terms.tait, terms.clamp_negative_pressure, terms.boundary, terms.summation
     turn = neighbours_a_turn(half)
@@ -68,17 +71,18 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
         pressure: wp.array(dtype=float),
         wall_sums: wp.array(dtype=wp.vec2),
     ):
-        i = wp.tid()
+        i, lane = row_of_thread(wp.tid(), lanes)
         xi = x[i]
         vi = v[i]
         h = params.support_radius
         rho = float(0.0)
         if wp.static(summation):
-            rho = params.mass * spiky(0.0, h)
+            if lane == 0:
+                rho = params.mass * spiky(0.0, h)
         if wp.static(half):
             rho += pressure[i]
         c = fluid_count(nbrs, i)
-        for s in range(0, c, turn):  # the turn's neighbours all read before any is used
+        for s in range(lane * turn, c, lanes * turn):  # the turn's neighbours all read before any is used
             j0, j1, j2, j3, w1, w2, w3 = fluid_neighbor_quad(nbrs, i, s, c)
             x0 = x[j0]
             x1 = x[j1]
@@ -105,7 +109,7 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
                 wp.atomic_add(pressure, j1, share1)
         if wp.static(boundary):
             m = wall_count(nbrs, i)
-            for s in range(0, m, 2):  # two wall neighbours a turn, both read before either is used
+            for s in range(2 * lane, m, 2 * lanes):  # two wall neighbours a turn, read before either is used
                 b0, b1, w1 = wall_neighbor_pair(nbrs, i, s, m)
                 y0 = wall_x[b0]
                 y1 = wall_x[b1]
@@ -118,6 +122,8 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
                     u1 = wall_v[b1]
                 rho += density_share(separation(nbrs, xi, y0), vi - u0, psi0, params)
                 rho += w1 * density_share(separation(nbrs, xi, y1), vi - u1, psi1, params)
+        if wp.static(lanes > 1):
+            rho = lane_group_sum(rho, lanes)
         if wp.static(not summation):
             rho = density[i] + rho * float(clock[1])
         if wp.static(tait):
@@ -126,12 +132,13 @@ def density_kernel(terms: Terms, half: bool) -> wp.Kernel:
             p = linear_pressure(rho, params.rest_density, params.eos_stiffness)
         if wp.static(clamp):
             p = wp.max(p, 0.0)
-        density[i] = rho
-        pressure[i] = p
+        if lane == 0:
+            density[i] = rho
+            pressure[i] = p
         if wp.static(boundary):
             g = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
             m = wall_count(nbrs, i)
-            for s in range(0, m, 2):
+            for s in range(2 * lane, m, 2 * lanes):
                 b0, b1, w1 = wall_neighbor_pair(nbrs, i, s, m)
                 d0 = separation(nbrs, xi, wall_x[b0])
                 d1 = separation(nbrs, xi, wall_x[b1])
@@ -153,13 +160,11 @@ class WCSPH:
 
     def __init__(self, terms: Terms, half: bool):
         self.terms, self.half = terms, half
-        self._density = density_kernel(terms, half)
-        self._normals = normals_kernel(half) if terms.surface_tension else None
-        self._accelerations = acceleration_kernel(terms, with_pressure=True, half=half)
 
     def accelerations(self, sim) -> None:
         """Fill ``sim.state.accel`` for the particles' current positions (no host synchronisation)."""
         st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.state.count
+        lanes = sim.neighbors.lanes(n)
         if sim.walls is not None:
             sim.walls.sums.zero_()
         if self.half:  # the arrays that collect the shares of earlier rows
@@ -168,16 +173,17 @@ class WCSPH:
             if st.normal is not None:
                 st.normal.zero_()
         wp.launch(
-            self._density,
-            n,
+            density_kernel(self.terms, self.half, lanes),
+            lanes * n,
             inputs=(nbrs, st.x, st.v, walls.x, walls.v, walls.psi, sim.params, sim.clock),
             outputs=(st.density, st.pressure, walls.sums),
         )
-        if self._normals is not None:
-            wp.launch(self._normals, n, inputs=(nbrs, st.x, st.density, sim.params, st.normal))
+        if self.terms.surface_tension:
+            normals = normals_kernel(self.half, lanes)
+            wp.launch(normals, lanes * n, inputs=(nbrs, st.x, st.density, sim.params, st.normal))
         wp.launch(
-            self._accelerations,
-            n,
+            acceleration_kernel(self.terms, True, self.half, lanes),
+            lanes * n,
             inputs=(nbrs, st.x, st.v, st.density, st.pressure, st.normal, walls.x, walls.v, walls.psi, walls.sums,
                     sim.params, sim.clock),
             outputs=(st.accel, sim.stats),
