@@ -182,10 +182,8 @@ class Simulation:
         steady = self.state.count == self._last_count
         self._last_count = self.state.count
         with wp.ScopedDevice(self.device):
-            # a dozen copies and clears: one launch, not a dozen from Python
-            start = self._captured("chunk start", self._save_chunk_start) if self.graphs and steady else None
-            if start is not None:
-                wp.capture_launch(start)
+            if self.graphs and steady:  # a dozen copies and clears: one launch, not a dozen from Python
+                wp.capture_launch(self._captured("chunk start", self._save_chunk_start))
             else:
                 self._save_chunk_start()
         while True:
@@ -275,8 +273,11 @@ class Simulation:
                 left = substeps
                 while left > 0:
                     size = min(self.cadence, left)
-                    graph = self._graph(size)
-                    if graph is None:  # a driver that cannot instantiate it: launch directly
+                    try:
+                        graph = self._graph(size)
+                    except RuntimeError as exc:  # a driver that cannot instantiate it: launch directly
+                        print(f"warning: CUDA graph capture failed ({exc}); launching kernels one by one")
+                        self.graphs = False
                         self.steps += substeps - left
                         return substeps - left + self._run(left, steady)
                     wp.capture_launch(graph)
@@ -297,26 +298,20 @@ class Simulation:
         for k in range(size):
             self._substep(rebuild=k == 0)
 
-    def _graph(self, size: int) -> wp.Graph | None:
+    def _graph(self, size: int) -> wp.Graph:
         """The captured graph of ``size`` substeps from a list build (:meth:`_substeps_of_a_build`)."""
         return self._captured(size, lambda: self._substeps_of_a_build(size))
 
-    def _captured(self, name: int | str, record) -> wp.Graph | None:
+    def _captured(self, name: int | str, record) -> wp.Graph:
         """The CUDA graph of what ``record()`` launches, captured once under ``name`` (a number of
         substeps, or the chunk's start). A graph refers to the arrays and launch sizes it was
-        captured with: all are dropped when the active count changes or the lists grow. None, and
-        no more graphs, where the driver cannot instantiate one (nothing recorded has run)."""
+        captured with: all are dropped when the active count changes or the lists grow."""
         key = (self.state.count, id(self.neighbors.view.index), id(self.neighbors.view.wall_index))
         if key != self._graph_key:
             self._graphs, self._graph_key = {}, key
         if name not in self._graphs:
-            try:
-                with wp.ScopedCapture(device=self.device) as capture:
-                    record()
-            except RuntimeError as exc:
-                print(f"warning: CUDA graph capture failed ({exc}); launching kernels one by one")
-                self.graphs = False
-                return None
+            with wp.ScopedCapture(device=self.device) as capture:
+                record()
             self._graphs[name] = capture.graph
             self.graph_captures += 1
         return self._graphs[name]
