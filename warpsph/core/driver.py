@@ -137,7 +137,7 @@ class Simulation:
         self.cadence = 1  # substeps per list build in a graph, from the largest move of the last chunk
         self.exact_rebuilds = not self.device.is_cuda  # without graphs: rebuild when the device flag says
         self._last_count = -1  # active particles of the last chunk
-        self._graphs: dict[int | str, wp.Graph] = {}  # substeps (a build, then reuses), "chunk start" → graph
+        self._graphs: dict[int, wp.Graph] = {}  # substeps (a build, then reuses) → graph
         # chunks run again (lists overflowed or went stale) and graphs captured, since the start
         self.redone_chunks, self.graph_captures = 0, 0
         self._graph_key: tuple | None = None
@@ -177,17 +177,12 @@ class Simulation:
         if self.state.count == 0:
             return
         self._size_lists()
-        # a graph is captured for a given active count: while an emitter keeps adding particles (the
-        # count changed since the last chunk) a chunk is launched directly, not re-captured
-        steady = self.state.count == self._last_count
-        self._last_count = self.state.count
-        with wp.ScopedDevice(self.device):
-            if self.graphs and steady:  # a dozen copies and clears: one launch, not a dozen from Python
-                wp.capture_launch(self._captured("chunk start", self._save_chunk_start))
-            else:
-                self._save_chunk_start()
+        for copy, array in zip(self._chunk_saved, self._chunk_start):
+            wp.copy(copy, array)
+        self.state.save()
+        self.neighbors.clear_overflow()
         while True:
-            ran = self._run(substeps, steady)
+            ran = self._run(substeps)
             overflowed, stale = self.neighbors.flags()
             cadence = self.cadence if self.exact_rebuilds else self.neighbors.cadence_for(MAX_CADENCE)
             if not (overflowed or stale):
@@ -204,13 +199,6 @@ class Simulation:
             if stale:
                 self.cadence = max(1, min(self.cadence // 2, cadence))
             self.neighbors.clear_overflow()
-
-    def _save_chunk_start(self) -> None:
-        """Copy aside what a redone chunk restores, and clear the lists' flags."""
-        for copy, array in zip(self._chunk_saved, self._chunk_start):
-            wp.copy(copy, array)
-        self.state.save()
-        self.neighbors.clear_overflow()
 
     def _substep(self, rebuild: bool | None = None) -> None:
         """One substep; its neighbour lists are rebuilt when stale (``rebuild`` None: a device
@@ -258,10 +246,13 @@ class Simulation:
         end = wp.array([frame_end], dtype=wp.float64, device=self.device)
         wp.copy(self.clock, end, dest_offset=2, count=1)
 
-    def _run(self, substeps: int, steady: bool) -> int:
-        """``substeps`` substeps toward clock[2]: as captured graphs on a GPU when the active count
-        is ``steady``, else one by one (on the CPU, fewer when the frame's end comes first); returns
-        how many ran."""
+    def _run(self, substeps: int) -> int:
+        """``substeps`` substeps toward clock[2]: as captured graphs on a GPU, else one by one (on
+        the CPU, fewer when the frame's end comes first); returns how many ran. A graph is captured
+        for a given active count, so while an emitter keeps adding particles (the count changed
+        since the last chunk) a chunk is launched directly, not re-captured."""
+        steady = self.state.count == self._last_count
+        self._last_count = self.state.count
         with wp.ScopedDevice(self.device):
             if not (self.graphs and steady):
                 for k in range(substeps):
@@ -279,7 +270,7 @@ class Simulation:
                         print(f"warning: CUDA graph capture failed ({exc}); launching kernels one by one")
                         self.graphs = False
                         self.steps += substeps - left
-                        return substeps - left + self._run(left, steady)
+                        return substeps - left + self._run(left)
                     wp.capture_launch(graph)
                     left -= size
         self.steps += substeps
@@ -290,31 +281,23 @@ class Simulation:
         t, _, end, _ = self.clock.numpy()
         return t >= end
 
-    def _substeps_of_a_build(self, size: int) -> None:
-        """``size`` substeps that build the lists at the first and reuse them after (CUDA cannot
-        instantiate the grid's sort inside a conditional node; a chunk that used stale lists is
-        redone at a shorter cadence). A chunk at cadence c launches the graph of c substeps until
-        fewer are left, so a change of cadence captures c substeps, not a chunk's 64."""
-        for k in range(size):
-            self._substep(rebuild=k == 0)
-
     def _graph(self, size: int) -> wp.Graph:
-        """The captured graph of ``size`` substeps from a list build (:meth:`_substeps_of_a_build`)."""
-        return self._captured(size, lambda: self._substeps_of_a_build(size))
-
-    def _captured(self, name: int | str, record) -> wp.Graph:
-        """The CUDA graph of what ``record()`` launches, captured once under ``name`` (a number of
-        substeps, or the chunk's start). A graph refers to the arrays and launch sizes it was
-        captured with: all are dropped when the active count changes or the lists grow."""
+        """The captured graph of ``size`` substeps that builds the lists at its first and reuses
+        them after (CUDA cannot instantiate the grid's sort inside a conditional node; a chunk that
+        used stale lists is redone at a shorter cadence). A chunk at cadence c launches the graph of
+        c substeps until fewer are left, so a change of cadence captures c substeps, not a chunk's
+        64. A graph refers to the arrays and launch sizes it was captured with: all are dropped
+        when the active count changes or the lists grow."""
         key = (self.state.count, id(self.neighbors.view.index), id(self.neighbors.view.wall_index))
         if key != self._graph_key:
             self._graphs, self._graph_key = {}, key
-        if name not in self._graphs:
+        if size not in self._graphs:
             with wp.ScopedCapture(device=self.device) as capture:
-                record()
-            self._graphs[name] = capture.graph
+                for k in range(size):
+                    self._substep(rebuild=k == 0)
+            self._graphs[size] = capture.graph
             self.graph_captures += 1
-        return self._graphs[name]
+        return self._graphs[size]
 
     # -- neighbour-list capacity, checked between chunks ---------------------------------------
     def _size_lists(self) -> None:
