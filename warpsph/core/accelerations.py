@@ -20,7 +20,7 @@ from warpsph.core.neighbors import (
     row_of_thread,
     separation,
     wall_count,
-    wall_neighbor_pair,
+    wall_pair_state,
 )
 from warpsph.core.terms import SphParams, Terms, ramped_gravity, record_max
 from warpsph.forces.artificial_viscosity_monaghan1992 import artificial_viscosity_acceleration
@@ -255,11 +255,7 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
         if wp.static(boundary):
             m = wall_count(nbrs, i)
             for s in range(2 * lane, m, 2 * lanes):  # two wall neighbours a turn, read before either is used
-                b0, b1, w1 = wall_neighbor_pair(nbrs, i, s, m)
-                y0 = wall_x[b0]
-                y1 = wall_x[b1]
-                psi0 = wall_psi[b0]
-                psi1 = wall_psi[b1]
+                b0, b1, w1, y0, y1, psi0, psi1 = wall_pair_state(nbrs, i, s, m, wall_x, wall_psi)
                 u0 = vi
                 u1 = vi
                 if wp.static(friction):

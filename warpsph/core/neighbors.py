@@ -248,6 +248,16 @@ def wall_neighbor_pair(nbrs: Neighbors, i: int, s: int, count: int):
 
 
 @wp.func
+def wall_pair_state(
+    nbrs: Neighbors, i: int, s: int, count: int, wall_x: wp.array(dtype=wp.vec3), wall_psi: wp.array(dtype=float)
+):
+    """Row i's wall neighbours s and s + 1 (:func:`wall_neighbor_pair`, with the second's weight) and
+    their positions (m) and Ψ (kg), all read before either is used."""
+    b0, b1, w1 = wall_neighbor_pair(nbrs, i, s, count)
+    return b0, b1, w1, wall_x[b0], wall_x[b1], wall_psi[b0], wall_psi[b1]
+
+
+@wp.func
 def record_count(totals: wp.array(dtype=int), slot: int, value: int):
     """totals[slot] = max(totals[slot], value), skipping the atomic when it cannot raise it."""
     if value > totals[slot]:
