@@ -137,7 +137,7 @@ class Simulation:
         self.cadence = 1  # substeps per list build in a graph, from the largest move of the last chunk
         self.exact_rebuilds = not self.device.is_cuda  # without graphs: rebuild when the device flag says
         self._last_count = -1  # active particles of the last chunk
-        self._graphs: dict[int, wp.Graph] = {}  # substeps (a build, then reuses) → graph
+        self._graphs: dict[int | str, wp.Graph] = {}  # substeps (a build, then reuses), "chunk start" → graph
         # chunks run again (lists overflowed or went stale) and graphs captured, since the start
         self.redone_chunks, self.graph_captures = 0, 0
         self._graph_key: tuple | None = None
@@ -177,12 +177,19 @@ class Simulation:
         if self.state.count == 0:
             return
         self._size_lists()
-        for copy, array in zip(self._chunk_saved, self._chunk_start):
-            wp.copy(copy, array)
-        self.state.save()
-        self.neighbors.clear_overflow()
+        # a graph is captured for a given active count: while an emitter keeps adding particles (the
+        # count changed since the last chunk) a chunk is launched directly, not re-captured
+        steady = self.state.count == self._last_count
+        self._last_count = self.state.count
+        with wp.ScopedDevice(self.device):
+            # a dozen copies and clears: one launch, not a dozen from Python
+            start = self._captured("chunk start", self._save_chunk_start) if self.graphs and steady else None
+            if start is not None:
+                wp.capture_launch(start)
+            else:
+                self._save_chunk_start()
         while True:
-            ran = self._run(substeps)
+            ran = self._run(substeps, steady)
             overflowed, stale = self.neighbors.flags()
             cadence = self.cadence if self.exact_rebuilds else self.neighbors.cadence_for(MAX_CADENCE)
             if not (overflowed or stale):
@@ -199,6 +206,13 @@ class Simulation:
             if stale:
                 self.cadence = max(1, min(self.cadence // 2, cadence))
             self.neighbors.clear_overflow()
+
+    def _save_chunk_start(self) -> None:
+        """Copy aside what a redone chunk restores, and clear the lists' flags."""
+        for copy, array in zip(self._chunk_saved, self._chunk_start):
+            wp.copy(copy, array)
+        self.state.save()
+        self.neighbors.clear_overflow()
 
     def _substep(self, rebuild: bool | None = None) -> None:
         """One substep; its neighbour lists are rebuilt when stale (``rebuild`` None: a device
@@ -246,13 +260,10 @@ class Simulation:
         end = wp.array([frame_end], dtype=wp.float64, device=self.device)
         wp.copy(self.clock, end, dest_offset=2, count=1)
 
-    def _run(self, substeps: int) -> int:
-        """``substeps`` substeps toward clock[2]: as captured graphs on a GPU, else one by one (on
-        the CPU, fewer when the frame's end comes first); returns how many ran. A graph is captured
-        for a given active count, so while an emitter keeps adding particles (the count changed
-        since the last chunk) a chunk is launched directly, not re-captured."""
-        steady = self.state.count == self._last_count
-        self._last_count = self.state.count
+    def _run(self, substeps: int, steady: bool) -> int:
+        """``substeps`` substeps toward clock[2]: as captured graphs on a GPU when the active count
+        is ``steady``, else one by one (on the CPU, fewer when the frame's end comes first); returns
+        how many ran."""
         with wp.ScopedDevice(self.device):
             if not (self.graphs and steady):
                 for k in range(substeps):
@@ -264,13 +275,10 @@ class Simulation:
                 left = substeps
                 while left > 0:
                     size = min(self.cadence, left)
-                    try:
-                        graph = self._graph(size)
-                    except RuntimeError as exc:  # a driver that cannot instantiate it: launch directly
-                        print(f"warning: CUDA graph capture failed ({exc}); launching kernels one by one")
-                        self.graphs = False
+                    graph = self._graph(size)
+                    if graph is None:  # a driver that cannot instantiate it: launch directly
                         self.steps += substeps - left
-                        return substeps - left + self._run(left)
+                        return substeps - left + self._run(left, steady)
                     wp.capture_launch(graph)
                     left -= size
         self.steps += substeps
@@ -281,23 +289,37 @@ class Simulation:
         t, _, end, _ = self.clock.numpy()
         return t >= end
 
-    def _graph(self, size: int) -> wp.Graph:
-        """The captured graph of ``size`` substeps that builds the lists at its first and reuses
-        them after (CUDA cannot instantiate the grid's sort inside a conditional node; a chunk that
-        used stale lists is redone at a shorter cadence). A chunk at cadence c launches the graph of
-        c substeps until fewer are left, so a change of cadence captures c substeps, not a chunk's
-        64. A graph refers to the arrays and launch sizes it was captured with: all are dropped
-        when the active count changes or the lists grow."""
+    def _substeps_of_a_build(self, size: int) -> None:
+        """``size`` substeps that build the lists at the first and reuse them after (CUDA cannot
+        instantiate the grid's sort inside a conditional node; a chunk that used stale lists is
+        redone at a shorter cadence). A chunk at cadence c launches the graph of c substeps until
+        fewer are left, so a change of cadence captures c substeps, not a chunk's 64."""
+        for k in range(size):
+            self._substep(rebuild=k == 0)
+
+    def _graph(self, size: int) -> wp.Graph | None:
+        """The captured graph of ``size`` substeps from a list build (:meth:`_substeps_of_a_build`)."""
+        return self._captured(size, lambda: self._substeps_of_a_build(size))
+
+    def _captured(self, name: int | str, record) -> wp.Graph | None:
+        """The CUDA graph of what ``record()`` launches, captured once under ``name`` (a number of
+        substeps, or the chunk's start). A graph refers to the arrays and launch sizes it was
+        captured with: all are dropped when the active count changes or the lists grow. None, and
+        no more graphs, where the driver cannot instantiate one (nothing recorded has run)."""
         key = (self.state.count, id(self.neighbors.view.index), id(self.neighbors.view.wall_index))
         if key != self._graph_key:
             self._graphs, self._graph_key = {}, key
-        if size not in self._graphs:
-            with wp.ScopedCapture(device=self.device) as capture:
-                for k in range(size):
-                    self._substep(rebuild=k == 0)
-            self._graphs[size] = capture.graph
+        if name not in self._graphs:
+            try:
+                with wp.ScopedCapture(device=self.device) as capture:
+                    record()
+            except RuntimeError as exc:
+                print(f"warning: CUDA graph capture failed ({exc}); launching kernels one by one")
+                self.graphs = False
+                return None
+            self._graphs[name] = capture.graph
             self.graph_captures += 1
-        return self._graphs[size]
+        return self._graphs[name]
 
     # -- neighbour-list capacity, checked between chunks ---------------------------------------
     def _size_lists(self) -> None:
