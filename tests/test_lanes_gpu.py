@@ -8,7 +8,10 @@ import warp as wp
 
 from warpsph.config import scene_from_dict
 from warpsph.core import neighbors
+from warpsph.core.accelerations import acceleration_kernel, normals_kernel
 from warpsph.run import build_solver
+from warpsph.schemes.wcsph import density_kernel
+from warpsph.timestep import MAX_ACCEL2
 
 pytestmark = pytest.mark.skipif(not wp.is_cuda_available(), reason="needs a CUDA device")
 
@@ -31,8 +34,54 @@ def scene(solver: str):
     )
 
 
+def passes(sim, lanes: int) -> dict[str, np.ndarray]:
+    """Density and pressure, normals and accelerations (with and without the pressure term), each pass
+    at ``lanes`` threads a row on the same fields: the state of ``sim`` and its own one-thread ρ, p,
+    n and wall sums, so that only the order of each pass's sums differs."""
+    st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.count
+    terms, params, out = sim.scheme.terms, sim.params, {}
+    density, pressure, sums = wp.empty_like(st.density), wp.empty_like(st.pressure), wp.zeros_like(walls.sums)
+    wp.launch(density_kernel(terms, False, lanes), lanes * n,
+              inputs=(nbrs, st.x, st.v, walls.x, walls.v, walls.psi, params, sim.clock),
+              outputs=(density, pressure, sums))  # fmt: skip
+    normal = wp.empty_like(st.normal)
+    wp.launch(normals_kernel(False, lanes), lanes * n, inputs=(nbrs, st.x, st.density, params, normal))
+    out.update(density=density, pressure=pressure, wall_sums=sums, normal=normal)
+    for with_pressure in (True, False):
+        accel, stats = wp.empty_like(st.accel), wp.zeros_like(sim.stats)
+        wp.launch(acceleration_kernel(terms, with_pressure, False, lanes), lanes * n,
+                  inputs=(nbrs, st.x, st.v, st.density, st.pressure, st.normal, walls.x, walls.v, walls.psi,
+                          walls.sums, params, sim.clock),
+                  outputs=(accel, stats))  # fmt: skip
+        out[f"accel_{with_pressure}"], out[f"max_accel2_{with_pressure}"] = accel, stats[MAX_ACCEL2 : MAX_ACCEL2 + 1]
+    rows = ("density", "pressure", "normal", "accel_True", "accel_False")  # per particle; the rest whole
+    return {k: a.numpy()[:n] if k in rows else a.numpy() for k, a in out.items()}
+
+
+def test_each_pass_at_several_threads_a_row_gives_one_threads_sums():
+    sim = build_solver(scene("wcsph"))
+    assert sim.neighbors.lanes(sim.count) == neighbors.SMALL_COUNT_LANES  # a small count: lanes on
+    for _ in range(3):  # a state in motion, with its lists, ρ, p, n and wall sums at one thread a row
+        sim.substep(1.0)
+    one, several = passes(sim, 1), passes(sim, neighbors.SMALL_COUNT_LANES)
+    # each sum in another order: ρ to four float32 steps at ρ0, p to Tait's dp/dρ (c²) times that,
+    # the rest to 1e-5 of their largest component (a float32 sum of ~30 terms reordered)
+    c2 = sim.params.eos_stiffness * sim.params.eos_gamma / sim.params.rest_density
+    drho = 4 * np.spacing(np.float32(sim.params.rest_density))
+    np.testing.assert_allclose(several["density"], one["density"], rtol=0, atol=drho)
+    np.testing.assert_allclose(several["pressure"], one["pressure"], rtol=0, atol=c2 * drho)
+    for name in ("wall_sums", "normal", "accel_True", "accel_False", "max_accel2_True", "max_accel2_False"):
+        largest = np.abs(one[name]).max(axis=0)  # per component (the wall sums' two differ by 1e4)
+        assert np.all(largest > 0.0), name  # walls touched, a surface, forces: every sum has terms
+        np.testing.assert_allclose(several[name], one[name], rtol=0, atol=1e-5 * largest, err_msg=name)
+
+
 @pytest.mark.parametrize("solver", ["wcsph", "dfsph"])
-def test_several_threads_a_row_give_one_threads_fields(solver, monkeypatch):
+def test_several_threads_a_row_run_as_one_thread(solver, monkeypatch):
+    """Three substeps of each scheme through the driver (lists, graphs, launch sizes) at four threads a
+    row against one: the same ids, ρ and velocities. The sums are compared exactly in the test above;
+    here a density a few float32 steps off moves the pressure by c² times that (0.05 Pa a step), so
+    the pressure force by up to 5e-4 of the largest acceleration (an H200: 0.006 of 11.7 m/s²)."""
     fields = {}
     for rows_per_sm in (0, 10**6):  # one thread a row, then SMALL_COUNT_LANES
         monkeypatch.setattr(neighbors, "SMALL_COUNT_ROWS_PER_SM", rows_per_sm)
@@ -40,16 +89,13 @@ def test_several_threads_a_row_give_one_threads_fields(solver, monkeypatch):
         assert sim.neighbors.lanes(sim.count) == (1 if rows_per_sm == 0 else neighbors.SMALL_COUNT_LANES)
         for _ in range(3):
             sim.substep(1.0)
-        fields[rows_per_sm] = {k: sim.field(k) for k in ("id", "density", "pressure", "acceleration", "position")}
-        c2 = sim.params.eos_stiffness * sim.params.eos_gamma / sim.params.rest_density  # Tait dp/dρ at ρ0
+        fields[rows_per_sm] = {k: sim.field(k) for k in ("id", "density", "velocity")}
     one, several = fields[0], fields[10**6]
     np.testing.assert_array_equal(one["id"], several["id"])
-    # sums in another order over three substeps: ρ to ten float32 steps at ρ0 (an H200 gave five), p
-    # to dp/dρ times that (Tait's c² turns one step of ρ into 0.05 Pa here), accelerations and
-    # positions to 1e-4 of their largest
+    # ρ to ten float32 steps at ρ0 after three substeps (an H200 gave five); velocities to 2e-3 of the
+    # largest (four times the pressure force's spread above)
     drho = 10 * np.spacing(np.float32(sim.params.rest_density))
     np.testing.assert_allclose(several["density"], one["density"], rtol=0, atol=drho)
-    np.testing.assert_allclose(several["pressure"], one["pressure"], rtol=0, atol=c2 * drho)
-    for name in ("acceleration", "position"):
-        np.testing.assert_allclose(several[name], one[name], rtol=0, atol=1e-4 * np.abs(one[name]).max(), err_msg=name)
-    assert np.abs(one["acceleration"]).max() > 1.0  # the walls and the surface push: not a fluid at rest
+    largest = np.abs(one["velocity"]).max()
+    assert largest > 1e-3  # the walls and the surface push: not a fluid at rest
+    np.testing.assert_allclose(several["velocity"], one["velocity"], rtol=0, atol=2e-3 * largest)
