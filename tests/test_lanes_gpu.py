@@ -40,7 +40,9 @@ def passes(sim, lanes: int) -> dict[str, np.ndarray]:
     n and wall sums, so that only the order of each pass's sums differs."""
     st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.count
     terms, params, out = sim.scheme.terms, sim.params, {}
-    density, pressure, sums = wp.empty_like(st.density), wp.empty_like(st.pressure), wp.zeros_like(walls.sums)
+    # the density pass reads its own output (ρ's last value, with the continuity equation), and adds
+    # into the walls' sums, which the scheme clears first
+    density, pressure, sums = wp.clone(st.density), wp.empty_like(st.pressure), wp.zeros_like(walls.sums)
     wp.launch(density_kernel(terms, False, lanes), lanes * n,
               inputs=(nbrs, st.x, st.v, walls.x, walls.v, walls.psi, params, sim.clock),
               outputs=(density, pressure, sums))  # fmt: skip
