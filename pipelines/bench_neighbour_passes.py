@@ -440,11 +440,13 @@ def bench_side(side: int, lanes_list: list[int], device: str) -> None:
     tf = seconds(force_unroll2, n, (nb.view, st.x, st.v, st.density, st.pressure, h, m, fout), dev)
     print(f"  lists, unroll 2: density {tu * ns:.3f} ns/particle ({relative(out, ref):.1e}), force {tf * ns:.3f} "
           f"({relative(fout, fref):.1e})")  # fmt: skip
+    wall_grid = wp.HashGrid(128, 128, 128, device=dev)
+    wall_grid.build(walls.x, nb.layout.cell_width)
     for fraction in (1.0, 0.5):  # Warp's hash-grid query over the sorted rows, cells h or h/2 wide
         grid = wp.HashGrid(128, 128, 128, device=dev)
         grid.reserve(n)
         grid.build(st.x[:n], nb.layout.cell_width * fraction)
-        tq = seconds(density_query, n, (grid.id, walls.grid.id, st.x, walls.x, walls.psi, h, m, out), dev)
+        tq = seconds(density_query, n, (grid.id, wall_grid.id, st.x, walls.x, walls.psi, h, m, out), dev)
         tf = seconds(force_query, n, (grid.id, st.x, st.v, st.density, st.pressure, h, m, fout), dev)
         print(f"  hash-grid query, cells {fraction}h: density {tq * ns:.3f} ns/particle ({relative(out, ref):.1e}), "
               f"force {tf * ns:.3f} ({relative(fout, fref):.1e})")  # fmt: skip

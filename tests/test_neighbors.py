@@ -2,9 +2,10 @@
 
 import numpy as np
 import pytest
+import warp as wp
 
 from warpsph.config import load_scene, scene_from_dict
-from warpsph.core import neighbors
+from warpsph.core import cells, neighbors
 from warpsph.core.driver import Simulation
 from warpsph.errors import ConfigError
 from warpsph.kernels import lattice_gradient_moment, lattice_spiky_sum
@@ -85,7 +86,7 @@ def assert_lists_match_brute_force(sim: Simulation):
 
 
 @pytest.mark.parametrize("periodic", [(), ("x", "z")])
-def test_lists_hold_exactly_the_pairs_within_the_list_radius(periodic):
+def test_lists_hold_exactly_the_pairs_within_the_list_radius(periodic, lists_kind):
     sim = build_solver(box_scene(periodic, jitter=0.3))
     for _ in range(5):
         sim.substep(1.0)  # sorted by cell and moved on since the first build
@@ -96,7 +97,36 @@ def test_lists_hold_exactly_the_pairs_within_the_list_radius(periodic):
         assert (x[fluid[edge], 0] > 0.05).any()
 
 
-def test_lists_are_right_for_a_cloud_wider_than_the_hash_table():
+def test_lists_are_right_across_a_period_of_two_cells(lists_kind):
+    """z periodic over 2h = two cells: a walk over the 3–4 cells of its radius visits each once."""
+    sim = build_solver(box_scene(("z",), jitter=0.3, block_max=(0.1, 0.06, 0.04), box_max=(0.1, 0.1, 0.04)))
+    assert sim.neighbors.layout.dims[2] == 2
+    for _ in range(3):
+        sim.substep(1.0)
+    assert_lists_match_brute_force(sim)
+
+
+def test_the_cell_table_holds_each_buckets_sorted_rows():
+    """start[b] is the first sorted row of key ≥ b, keys the wrapped cell coordinates linearised;
+    points far outside the table (and a NaN, which goes to bucket 0) index inside it."""
+    layout = cells.GridLayout(0.02, (5, 4, 3), (0.0, 0.0, 0.0))
+    rng = np.random.default_rng(2)
+    x = rng.uniform(-0.3, 0.3, (500, 3)).astype(np.float32)
+    x[0] = np.nan
+    grid = cells.CellGrid(layout, 600, "cpu")
+    grid.build(wp.array(x, dtype=wp.vec3, device="cpu"), len(x))
+    coords = np.floor(np.nan_to_num(x, nan=0.0) / np.float32(0.02)).astype(np.int64)
+    wrapped = coords % np.array(layout.dims)
+    keys = (wrapped[:, 2] * 4 + wrapped[:, 1]) * 5 + wrapped[:, 0]
+    order = grid.order.numpy()[: len(x)]
+    assert sorted(order) == list(range(len(x)))
+    sorted_keys = keys[order]
+    assert (np.diff(sorted_keys) >= 0).all()
+    start = grid.view.start.numpy()
+    np.testing.assert_array_equal(start, np.searchsorted(sorted_keys, np.arange(5 * 4 * 3 + 1)))
+
+
+def test_lists_are_right_for_a_cloud_wider_than_the_hash_table(lists_kind):
     """No container: 128 buckets per axis, so cells far apart share buckets (the table wraps)."""
     rng = np.random.default_rng(5)
     x = rng.uniform(-1.5, 1.5, (3000, 3)) * [1.0, 0.01, 0.01]  # a line of clusters 150 h long

@@ -17,7 +17,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.config import Scene
-from warpsph.core.neighbors import GRID_POINT_BYTES
+from warpsph.core.cells import CELL_POINT_BYTES, CellGrid
 from warpsph.geometry import box_lattice
 from warpsph.shapes import ContainerGeometry, Shape, wall_functions
 
@@ -150,7 +150,7 @@ class Gates:
 class Walls:
     """Wall particles of the container (and its gates): positions x_b (m), velocities v_b (m/s,
     non-zero only for moving gates), Ψ_b (kg, Akinci 2012 eq. 5: ρ0/δ_b over the continued lattice
-    = the fluid particle mass), a hash grid of them, and per-substep sums that schemes fill for
+    = the fluid particle mass), a cell table of them, and per-substep sums that schemes fill for
     the walls their fluid touches (e.g. Adami 2012's extrapolated pressure)."""
 
     def __init__(self, scene: Scene, container: ContainerGeometry, mass: float, layout, device):
@@ -168,15 +168,15 @@ class Walls:
             self.v = wp.zeros(len(points), dtype=wp.vec3)
             self.psi = wp.full(len(points), mass, dtype=float)
             self.sums = wp.zeros(len(points), dtype=wp.vec2)
-            self.grid = layout.make_grid(device)
-            self.grid.build(self.x, layout.cell_width)
+            self.cells = CellGrid(layout, len(points), device)
+            self.cells.build(self.x, len(points))
 
     def __len__(self) -> int:
         return len(self.x)
 
     def nbytes(self) -> int:
-        """Device bytes of the wall particles: x, v, Ψ, the sums and the hash grid's point arrays."""
-        return sum(a.capacity for a in (self.x, self.v, self.psi, self.sums)) + GRID_POINT_BYTES * len(self)
+        """Device bytes of the wall particles: x, v, Ψ, the sums and the cell table's point arrays."""
+        return sum(a.capacity for a in (self.x, self.v, self.psi, self.sums)) + CELL_POINT_BYTES * len(self)
 
     def move_gates(self, clock: wp.array) -> None:
         """Place the gates at the clock's time (the neighbour lists' skin covers their motion)."""
@@ -194,4 +194,4 @@ class Walls:
     def rebucket(self) -> None:
         """Re-bucket the wall particles where gates moved them (for a neighbour-list build)."""
         if self.gates is not None:
-            self.grid.build(self.x, self.layout.cell_width)
+            self.cells.build(self.x, len(self))

@@ -19,9 +19,10 @@ import warp as wp
 
 from warpsph.config import Scene
 from warpsph.core.boundaries import Walls, make_domain, periods
+from warpsph.core.cells import GridLayout
 from warpsph.core.emitters import EmitterSchedule
 from warpsph.core.integration import integrate_kernel
-from warpsph.core.neighbors import GridLayout, NeighborSearch, account_move
+from warpsph.core.neighbors import NeighborSearch, account_move
 from warpsph.core.state import ParticleState
 from warpsph.core.terms import Terms, make_params, sound_speed, whole_blocks
 from warpsph.device import resolve_device
@@ -249,9 +250,10 @@ class Simulation:
         walls = self.walls
         if walls is not None:
             walls.rebucket()
-        wall_grid, wall_x = (walls.grid.id, walls.x) if walls is not None else (0, None)
-        self.neighbors.build(self.state.x, self.state.count, wall_grid, wall_x)
+        n = self.state.count
+        self.neighbors.sort(self.state.x, n)
         self.state.reorder(self.neighbors.order)
+        self.neighbors.fill(self.state.x, n, *((walls.cells, walls.x) if walls is not None else (None, None)))
 
     def set_frame_end(self, frame_end: float) -> None:
         """clock[2] = frame_end (s), the time substeps stop at (a substep's Δt is cut to reach it; at

@@ -1,11 +1,11 @@
 """Neighbour search, built once and shared by every pass of the substeps that follow.
 
-A ``wp.HashGrid`` buckets the fluid particles in cells at least one support radius h wide; the
-state is then gathered in cell order (neighbours sit close in memory), and every particle's
-neighbours, fluid and wall, are filtered once, in one query, into lists of a fixed number of
-slots per particle (sized from the fullest row measured; a build that overflows them makes the
-driver redo its chunk with more). Each pass loops over its list instead of re-querying 27 cells
-whose candidates are mostly beyond h.
+A cell table (:mod:`warpsph.core.cells`) buckets the fluid particles in cells at least one
+support radius h wide; the state is then gathered in cell order (neighbours sit close in memory),
+and every particle's neighbours, fluid and wall, are filtered once, in one walk of the cells
+around it, into lists of a fixed number of slots per particle (sized from the fullest row
+measured; a build that overflows them makes the driver redo its chunk with more). Each pass
+loops over its list instead of walking cells whose candidates are mostly beyond h.
 
 The lists hold the pairs within h + s, s = ``SKIN`` h (Verlet lists; Verlet 1967): while no particle
 has moved more than s/2 since the build, every pair within h is in them, so they are rebuilt
@@ -14,24 +14,19 @@ summed on the device from each substep's largest |v| Δt, after the move, so a p
 scheme solved for is in it — and a substep reads a device flag to decide. In WCSPH, whose step
 is bound by the sound speed, a build then serves about ten substeps. Passes test r < h themselves.
 
-Periodic axes: the grid's cell width w is chosen so that the period L of each periodic axis is a
-whole number of cells and the grid has exactly that many cells along it; ``wp.HashGrid`` wraps
-cell coordinates modulo its dimensions, so a query near one face finds the particles near the
-other, and pair vectors take the minimum image (L ≥ 2h, so it is unique).
+Periodic axes: the cell table wraps each periodic axis at its period, and pair vectors take the
+minimum image (:mod:`warpsph.core.cells`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-import numpy as np
 import warp as wp
 
-from warpsph.errors import ConfigError
+from warpsph.core.cells import CELL_POINT_BYTES, CellGrid, Cells, GridLayout, line_rows, span, wrapped
 from warpsph.timestep import MAX_SPEED2
 
-HASH_GRID_DIM = 128  # buckets along a non-periodic axis
 LIST_HEADROOM = 1.25  # list slots over the fullest row measured
 # wall slots over the fullest wall row of the first build: settling fluid moves closer to the walls
 # than its lattice (on an H200 the boxed cube's fullest wall row went from 22 to 29–30 at 1e6–1e7)
@@ -40,9 +35,6 @@ SKIN = 0.1  # list radius h (1 + SKIN)
 # a GPU pass over at most this many rows an SM runs ``SMALL_COUNT_LANES`` threads a row (NeighborSearch.lanes)
 SMALL_COUNT_ROWS_PER_SM = 400
 SMALL_COUNT_LANES = 4
-# device bytes a hash grid keeps per point: cells and ids, each 2 × 1.5 int32 rows a point (Warp's
-# hash_grid_reserve: a radix sort's double buffer, 1.5 × the points reserved)
-GRID_POINT_BYTES = 24
 TRAVEL, HALF_SKIN, WALL_SPEED, LARGEST_MOVE = 0, 1, 2, 3  # slots of NeighborSearch.motion
 CADENCE_MARGIN = 0.9  # the travel a cadence is predicted to reach, at the largest move measured, over s/2
 CADENCES = (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64)  # few, so that few graphs are captured
@@ -57,65 +49,6 @@ def minimum_image(d: wp.vec3, period: wp.vec3, inverse_period: wp.vec3):
         if period[a] > 0.0:
             out[a] = d[a] - period[a] * wp.round(d[a] * inverse_period[a])
     return out
-
-
-@dataclass(frozen=True)
-class GridLayout:
-    """Cell width (m), hash-grid dimensions and periods (m, 0 = not periodic) of a scene."""
-
-    cell_width: float
-    dims: tuple[int, int, int]
-    period: tuple[float, float, float]
-
-    @classmethod
-    def for_scene(
-        cls, support_radius: float, periods: dict[int, float], extent: np.ndarray | None = None
-    ) -> GridLayout:
-        """The layout with the smallest cell ≥ h that tiles every period exactly, and along the other
-        axes as many buckets as cells span ``extent`` (m, e.g. the container's size), at most
-        ``HASH_GRID_DIM``: a small scene then clears and scans a small table every build.
-
-        Raises :class:`ConfigError` if a period is shorter than 2h or the periods share no such cell.
-        """
-        h = support_radius
-        for axis, length in periods.items():
-            if length < 2.0 * h * (1.0 - 1e-6):
-                raise ConfigError(
-                    f"periodic: axis {'xyz'[axis]} is {length:g} m long, shorter than twice the support radius "
-                    f"{2 * h:g} m; make the container at least that long along it"
-                )
-
-        def buckets(width: float, axis: int) -> int:
-            if extent is None:
-                return HASH_GRID_DIM
-            return int(min(HASH_GRID_DIM, math.ceil(extent[axis] / width) + 3))
-
-        if not periods:
-            return cls(h, tuple(buckets(h, a) for a in range(3)), (0.0, 0.0, 0.0))
-        first_axis, first = next(iter(periods.items()))
-        for cells in range(max(1, math.floor(first / h * (1 + 1e-9))), 0, -1):
-            width = first / cells
-            counts = {a: length / width for a, length in periods.items()}
-            if all(abs(c - round(c)) < 1e-6 * c for c in counts.values()):
-                dims = tuple(round(counts[a]) if a in counts else buckets(width, a) for a in range(3))
-                period = tuple(periods.get(a, 0.0) for a in range(3))
-                return cls(width, dims, period)
-        raise ConfigError(
-            f"periodic: the periods {sorted(periods.values())} m share no cell width ≥ h = {h:g} m; "
-            f"make their lengths whole multiples of one length ≥ h (axis {'xyz'[first_axis]} first)"
-        )
-
-    def make_grid(self, device) -> wp.HashGrid:
-        return wp.HashGrid(*self.dims, device=device)
-
-
-@wp.kernel(enable_backward=False)
-def invert_order(grid: wp.uint64, order: wp.array(dtype=int), new_index: wp.array(dtype=int)):
-    """Row k of the sorted state is particle order[k] = the grid's k-th point; new_index inverts it."""
-    k = wp.tid()
-    i = wp.hash_grid_point_id(grid, k)
-    order[k] = i
-    new_index[i] = k
 
 
 @wp.struct
@@ -264,48 +197,84 @@ def record_count(totals: wp.array(dtype=int), slot: int, value: int):
         wp.atomic_max(totals, slot, value)
 
 
+@wp.func
+def list_within(
+    cells: Cells,
+    points: wp.array(dtype=wp.vec3),
+    sorted_points: int,
+    xi: wp.vec3,
+    k: int,
+    half: int,
+    radius: float,
+    nbrs: Neighbors,
+    index: wp.array(dtype=int),
+    base: int,
+    stride: int,
+    slots: int,
+):
+    """Write the points within ``radius`` (m) of xi, row k's, to ``index[base + c·stride]`` for the
+    first ``slots`` of them, and return how many there are. The cells around xi are walked a line
+    of buckets along x at a time, each line's rows one range. ``sorted_points``: ``points`` are in
+    the cells' sorted order, so a candidate is its row (the fluid; row k itself is skipped), else
+    ``cells.ids`` names it (the walls). With ``half``, only rows after k (a sorted row after k
+    is in a bucket after k's, or in k's after it)."""
+    lo, count = span(cells, xi, radius)
+    lowest = int(0)
+    if half != 0:
+        lowest = k + 1
+    r2 = radius * radius
+    dims = cells.dims
+    c = int(0)
+    for dz in range(count[2]):
+        cz = wrapped(lo[2] + dz, dims[2])
+        for dy in range(count[1]):
+            line = (cz * dims[1] + wrapped(lo[1] + dy, dims[1])) * dims[0]
+            for piece in range(2):
+                first, last = line_rows(cells, line, lo[0], count[0], piece)
+                for row in range(wp.max(first, lowest), last):
+                    j = row
+                    if sorted_points == 0:
+                        j = cells.ids[row]
+                    if sorted_points == 0 or row != k:
+                        d = minimum_image(xi - points[j], nbrs.period, nbrs.inv_period)
+                        if wp.dot(d, d) < r2:
+                            if c < slots:
+                                index[base + c * stride] = j
+                            c += 1
+    return c
+
+
 @wp.kernel(enable_backward=False)
 def fill_lists(
-    grid: wp.uint64,
-    wall_grid: wp.uint64,
+    cells: Cells,
     x: wp.array(dtype=wp.vec3),
+    wall_cells: Cells,
     wall_x: wp.array(dtype=wp.vec3),
+    walls: int,
     radius: float,
-    order: wp.array(dtype=int),
-    new_index: wp.array(dtype=int),
     nbrs: Neighbors,
     totals: wp.array(dtype=int),
     motion: wp.array(dtype=float),
     stale: wp.array(dtype=int),
 ):
-    """Row k's fluid neighbours (itself excluded; with ``half``, only those of a later row) and wall
-    particles within the list radius (m), in sorted-row indices, in one hash-grid query each.
-    totals = (most fluid neighbours of a row, most wall neighbours) of this build, then an overflow
-    flag and the same maxima since the driver cleared them: a row with more neighbours than slots
-    keeps the first ones, and the driver redoes the chunk with more slots. Resets the distance
-    travelled since the build."""
+    """Row k's fluid neighbours (itself excluded; with ``half``, only those of a later row) and, with
+    ``walls``, its wall particles within the list radius (m), from x in cell order. totals = (most
+    fluid neighbours of a row, most wall neighbours) of this build, then an overflow flag and the
+    same maxima since the driver cleared them: a row with more neighbours than slots keeps the
+    first ones, and the driver redoes the chunk with more slots. Resets the distance travelled
+    since the build."""
     k = wp.tid()
-    i = order[k]
-    xi = x[i]
-    r2 = radius * radius
-    c = int(0)
-    for j in wp.hash_grid_query(grid, xi, radius):
-        row = new_index[j]
-        if row != k and (nbrs.half == 0 or row > k):
-            d = minimum_image(xi - x[j], nbrs.period, nbrs.inv_period)
-            if wp.dot(d, d) < r2:
-                if c < nbrs.slots:
-                    nbrs.index[k * nbrs.row_stride + c * nbrs.slot_stride] = row
-                c += 1
+    xi = x[k]
+    c = list_within(
+        cells, x, 1, xi, k, nbrs.half, radius, nbrs, nbrs.index, k * nbrs.row_stride, nbrs.slot_stride, nbrs.slots
+    )
     nbrs.count[k] = c
     m = int(0)
-    if wall_grid != wp.uint64(0):
-        for b in wp.hash_grid_query(wall_grid, xi, radius):
-            d = minimum_image(xi - wall_x[b], nbrs.period, nbrs.inv_period)
-            if wp.dot(d, d) < r2:
-                if m < nbrs.wall_slots:
-                    nbrs.wall_index[k * nbrs.wall_row_stride + m * nbrs.wall_slot_stride] = b
-                m += 1
+    if walls != 0:
+        m = list_within(
+            wall_cells, wall_x, 0, xi, k, 0, radius, nbrs, nbrs.wall_index, k * nbrs.wall_row_stride,
+            nbrs.wall_slot_stride, nbrs.wall_slots,
+        )  # fmt: skip
     nbrs.wall_count[k] = m
     record_count(totals, 0, c)
     record_count(totals, 1, m)
@@ -355,10 +324,10 @@ def account_travel(
 
 
 class NeighborSearch:
-    """The fluid's hash grid, the cell-order permutation and the Verlet lists (``slots`` per row),
-    with the distance travelled since they were built (``motion`` = travel, s/2, fastest gate
-    speed, the largest move of a substep since :meth:`clear_overflow`; m, m, m/s, m) and the flag
-    that asks for a rebuild (``stale``, set at the start)."""
+    """The fluid's cell table (whose ``order`` gathers the state in cell order) and the Verlet
+    lists (``slots`` per row), with the distance travelled since they were built (``motion`` =
+    travel, s/2, fastest gate speed, the largest move of a substep since :meth:`clear_overflow`;
+    m, m, m/s, m) and the flag that asks for a rebuild (``stale``, set at the start)."""
 
     # On the CPU, whose Warp back end runs a kernel's threads in order, each fluid pair is listed
     # once; the schemes' kernels read this to compute a pair once (``half``). False lists every
@@ -382,10 +351,7 @@ class NeighborSearch:
         # a row's neighbours once the fluid leaves its lattice (sizes the fluid lists from the start)
         self.settled = settled_neighbours(spacing or 0.5 * support_radius, self.radius)
         with wp.ScopedDevice(device):
-            self.grid = layout.make_grid(device)
-            self.grid.reserve(max(capacity, 1))
-            self.order = wp.zeros(capacity, dtype=int)
-            self.new_index = wp.zeros(capacity, dtype=int)
+            self.cells = CellGrid(layout, capacity, device)
             self.totals = wp.zeros(6, dtype=int)  # see fill_lists; [5]: stale lists were used
             self.motion = wp.array([0.0, 0.5 * SKIN * support_radius, wall_speed, 0.0], dtype=float)
             self.stale = wp.ones(1, dtype=int)
@@ -410,18 +376,26 @@ class NeighborSearch:
     def slots(self) -> tuple[int, int]:
         return self.view.slots, self.view.wall_slots
 
-    def build(self, x: wp.array, n: int, wall_grid: int, wall_x: wp.array | None) -> None:
-        """Bucket x[:n], write the cell order to ``order`` and the lists in that order's rows
-        (no host synchronisation); the caller gathers the state in ``order``."""
+    @property
+    def order(self) -> wp.array:
+        """order[k]: the row of the state, before the gather, that sorted row k holds."""
+        return self.cells.order
+
+    def sort(self, x: wp.array, n: int) -> None:
+        """Bucket x[:n] and sort its rows by cell (``order``; no host synchronisation); the caller
+        gathers the state in that order, then calls :meth:`fill`."""
+        self.cells.build(x, n)
+
+    def fill(self, x: wp.array, n: int, walls: CellGrid | None, wall_x: wp.array | None) -> None:
+        """The lists of the rows of x[:n], gathered in cell order since :meth:`sort`, with the wall
+        particles ``wall_x`` of the cell table ``walls`` (or none)."""
+        wall_cells, wall_x = (walls.view, wall_x) if walls is not None else (self.cells.view, x)
         with wp.ScopedDevice(self.device):
-            self.grid.build(x[:n], self.layout.cell_width)
-            wp.launch(invert_order, n, inputs=(self.grid.id,), outputs=(self.order, self.new_index))
             self.totals[:2].zero_()
             wp.launch(
                 fill_lists,
                 n,
-                inputs=(self.grid.id, wall_grid, x, wall_x if wall_x is not None else x, self.radius, self.order,
-                        self.new_index, self.view),
+                inputs=(self.cells.view, x, wall_cells, wall_x, int(walls is not None), self.radius, self.view),
                 outputs=(self.totals, self.motion, self.stale),
             )  # fmt: skip
 
@@ -494,9 +468,9 @@ class NeighborSearch:
         return True
 
     def nbytes_per_particle(self) -> float:
-        """Device bytes per particle: the lists' slots, four int32 rows (counts, cell order and its
-        inverse) and the hash grid's point arrays (``GRID_POINT_BYTES``)."""
-        return 4.0 * (sum(self.slots) + 4) + GRID_POINT_BYTES
+        """Device bytes per particle: the lists' slots, their two int32 counts and the cell table's
+        point arrays (``CELL_POINT_BYTES``)."""
+        return 4.0 * (sum(self.slots) + 2) + CELL_POINT_BYTES
 
 
 def slots_for(neighbours: int, headroom: float = LIST_HEADROOM) -> int:
