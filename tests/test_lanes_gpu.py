@@ -60,12 +60,13 @@ def passes(sim, lanes: int) -> dict[str, np.ndarray]:
     return {k: a.numpy()[:n] if k in rows else a.numpy() for k, a in out.items()}
 
 
-def test_each_pass_at_several_threads_a_row_gives_one_threads_sums():
+@pytest.mark.parametrize("lanes", [neighbors.DENSITY_LANES, neighbors.SMALL_COUNT_LANES])
+def test_each_pass_at_several_threads_a_row_gives_one_threads_sums(lanes):
     sim = build_solver(scene("wcsph"))
     assert sim.neighbors.lanes(sim.count) == neighbors.SMALL_COUNT_LANES  # a small count: lanes on
     for _ in range(3):  # a state in motion, with its lists, ρ, p, n and wall sums at one thread a row
         sim.substep(1.0)
-    one, several = passes(sim, 1), passes(sim, neighbors.SMALL_COUNT_LANES)
+    one, several = passes(sim, 1), passes(sim, lanes)
     # each sum in another order: ρ to 16 float32 steps at ρ0 (a sum of ~45 terms reordered; an H200
     # gave 5, against 4 allowed at first), p to Tait's dp/dρ (c²) times that, the rest to 1e-5 of
     # their largest component
@@ -88,19 +89,30 @@ def test_each_pass_at_several_threads_a_row_gives_one_threads_sums():
 
 @pytest.mark.parametrize("solver", ["wcsph", "dfsph"])
 def test_several_threads_a_row_run_as_one_thread(solver, monkeypatch):
-    """Three substeps of each scheme through the driver (lists, graphs, launch sizes) at four threads a
-    row against one: the same ids, ρ and velocities. The sums are compared exactly in the test above;
-    here a density a few float32 steps off moves the pressure by c² times that (0.05 Pa a step), so
-    the pressure force by up to 5e-4 of the largest acceleration (an H200: 0.006 of 11.7 m/s²)."""
+    """Three substeps of each scheme through the driver (lists, graphs, launch sizes) at four
+    threads a row, and at two in WCSPH's density and normals passes, against one: the same ids, ρ
+    and velocities. The sums are compared exactly in the test above; here a density a few float32
+    steps off moves the pressure by c² times that (0.05 Pa a step), so the pressure force by up to
+    5e-4 of the largest acceleration (an H200: 0.006 of 11.7 m/s²)."""
     fields = {}
-    for rows_per_sm in (0, 10**6):  # one thread a row, then SMALL_COUNT_LANES
-        monkeypatch.setattr(neighbors, "SMALL_COUNT_ROWS_PER_SM", rows_per_sm)
+    # (rows an SM for four threads a row, for two in the density and normals passes): one thread a
+    # row everywhere, four everywhere, two in the density and normals passes only
+    for rows_per_sm in ((0, 0), (10**6, 0), (0, 10**6)):
+        monkeypatch.setattr(neighbors, "SMALL_COUNT_ROWS_PER_SM", rows_per_sm[0])
+        monkeypatch.setattr(neighbors, "DENSITY_ROWS_PER_SM", rows_per_sm[1])
         sim = build_solver(scene(solver))
-        assert sim.neighbors.lanes(sim.count) == (1 if rows_per_sm == 0 else neighbors.SMALL_COUNT_LANES)
+        expected = (neighbors.SMALL_COUNT_LANES, neighbors.SMALL_COUNT_LANES) if rows_per_sm[0] else (
+            1, neighbors.DENSITY_LANES if rows_per_sm[1] else 1)  # fmt: skip
+        assert (sim.neighbors.lanes(sim.count), sim.neighbors.lanes(sim.count, density=True)) == expected
         for _ in range(3):
             sim.substep(1.0)
         fields[rows_per_sm] = {k: sim.field(k) for k in ("id", "density", "velocity")}
-    one, several = fields[0], fields[10**6]
+    for several in (fields[(10**6, 0)], fields[(0, 10**6)]):
+        check_same_run(fields[(0, 0)], several, sim)
+
+
+def check_same_run(one: dict, several: dict, sim) -> None:
+    """The same ids, ρ and velocities to what reordered sums allow after three substeps."""
     np.testing.assert_array_equal(one["id"], several["id"])
     # ρ to ten float32 steps at ρ0 after three substeps (an H200 gave five); velocities to 2e-3 of the
     # largest (four times the pressure force's spread above)

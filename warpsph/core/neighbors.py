@@ -35,6 +35,9 @@ SKIN = 0.1  # list radius h (1 + SKIN)
 # a GPU pass over at most this many rows an SM runs ``SMALL_COUNT_LANES`` threads a row (NeighborSearch.lanes)
 SMALL_COUNT_ROWS_PER_SM = 400
 SMALL_COUNT_LANES = 4
+# above that, up to this many rows an SM, the density and normals passes run two threads a row
+DENSITY_ROWS_PER_SM = 2000
+DENSITY_LANES = 2
 TRAVEL, HALF_SKIN, WALL_SPEED, LARGEST_MOVE = 0, 1, 2, 3  # slots of NeighborSearch.motion
 CADENCE_MARGIN = 0.9  # the travel a cadence is predicted to reach, at the largest move measured, over s/2
 CADENCES = (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64)  # few, so that few graphs are captured
@@ -399,13 +402,21 @@ class NeighborSearch:
                 outputs=(self.totals, self.motion, self.stale),
             )  # fmt: skip
 
-    def lanes(self, count: int) -> int:
-        """Threads a row for the passes over ``count`` rows. At one thread a row, each a chain of
-        dependent loads, a pass over a few rows an SM leaves the GPU waiting: on an H200 (132 SMs),
-        four threads a row ran the box 1.5× faster at 1e4 rows and 1.2× at 5e4, two 5 % slower
-        at 1e5. The CPU runs one thread a row (its lanes could not share their sums)."""
-        if self.is_cuda and count <= SMALL_COUNT_ROWS_PER_SM * self.sm_count:
+    def lanes(self, count: int, density: bool = False) -> int:
+        """Threads a row for the passes over ``count`` rows (``density``: the density and normals
+        passes, whose few terms a pair leave each thread's chain of loads more exposed). At one
+        thread a row, each a chain of dependent loads, a pass over a few rows an SM leaves the GPU
+        waiting: on an H200 (132 SMs), four threads a row for every pass ran the box 1.5× faster
+        at 1e4 rows and 1.2× at 5e4, but 5 % slower at 1e5; at 1e5 and 2.5e5, two threads for the
+        density and normals with one for the accelerations ran the box 5–9 % and surface tension
+        2–6 % faster (the free fall −2 to +3 %). The CPU runs one thread a row (its lanes could
+        not share their sums)."""
+        if not self.is_cuda:
+            return 1
+        if count <= SMALL_COUNT_ROWS_PER_SM * self.sm_count:
             return SMALL_COUNT_LANES
+        if density and count <= DENSITY_ROWS_PER_SM * self.sm_count:
+            return DENSITY_LANES
         return 1
 
     def invalidate(self) -> None:

@@ -161,7 +161,7 @@ class WCSPH:
     def accelerations(self, sim) -> None:
         """Fill ``sim.state.accel`` for the particles' current positions (no host synchronisation)."""
         st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.state.count
-        lanes = sim.neighbors.lanes(n)
+        lanes, density_lanes = sim.neighbors.lanes(n), sim.neighbors.lanes(n, density=True)
         if sim.walls is not None:
             sim.walls.sums.zero_()
         if self.half:  # the arrays that collect the shares of earlier rows
@@ -170,14 +170,14 @@ class WCSPH:
             if st.normal is not None:
                 st.normal.zero_()
         wp.launch(
-            density_kernel(self.terms, self.half, lanes),
-            lanes * n,
+            density_kernel(self.terms, self.half, density_lanes),
+            density_lanes * n,
             inputs=(nbrs, st.x, st.v, walls.x, walls.v, walls.psi, sim.params, sim.clock),
             outputs=(st.density, st.pressure, walls.sums),
         )
         if self.terms.surface_tension:
-            normals = normals_kernel(self.half, lanes)
-            wp.launch(normals, lanes * n, inputs=(nbrs, st.x, st.density, sim.params, st.normal))
+            normals = normals_kernel(self.half, density_lanes)
+            wp.launch(normals, density_lanes * n, inputs=(nbrs, st.x, st.density, sim.params, st.normal))
         wp.launch(
             acceleration_kernel(self.terms, True, self.half, lanes),
             lanes * n,
