@@ -12,9 +12,9 @@ follow each other along x hold rows that follow each other. A query walks the bo
 (two where it wraps). Rows are in key order, so a pass that lists each pair once, in its first
 row, takes only the rows after its own from each range: half the candidates, with no test a cell.
 
-Against ``wp.HashGrid``'s query (27–64 buckets a point, each point through its index) on the
-2-core CPU, the slab dam break's list fill went from 13.2 to 7.1 ms a build; on an H100 the box
-ran 2–5 % faster from 1e4 to 1e7 particles, and the lists fill from rows already in cell order.
+Against ``wp.HashGrid``'s query (27–64 buckets a point, each point through its index), on the
+2-core CPU the slab dam break's list fill went from 13.4 to 7.2–7.9 ms a build, and on an H100
+the box ran 2–5 % faster from 1e4 to 1e7 particles.
 
 Periodic axes: the cell width w is chosen so that the period L of each periodic axis is a whole
 number of cells and the table has exactly that many cells along it, so the wrap is the period's:

@@ -1,7 +1,7 @@
 """Particle state: what every scheme keeps per fluid particle, with room for what emitters add.
 
 Arrays hold ``capacity`` rows; the first ``count`` are active and every kernel runs over those.
-Rows are gathered in hash-grid cell order every substep (:meth:`ParticleState.reorder`), so a row
+Rows are gathered in cell order at every list build (:meth:`ParticleState.reorder`), so a row
 is not a particle: ``ids`` says which particle each row holds.
 """
 
