@@ -155,7 +155,7 @@ class Walls:
 
     def __init__(self, scene: Scene, container: ContainerGeometry, mass: float, layout, device):
         spacing, h = scene.particles.spacing, scene.particles.support_radius
-        self.device, self.layout, self.h = device, layout, h
+        self.device, self.h = device, h
         self.container = container  # owns the wp.Mesh that the shape refers to
         self.shape = container.shape(device)
         self.thickness = math.ceil(h / spacing) * spacing

@@ -175,7 +175,7 @@ class CellGrid:
     :meth:`build`, ``order[k]`` is the point in sorted row k)."""
 
     def __init__(self, layout: GridLayout, capacity: int, device):
-        self.layout, self.device = layout, device
+        self.device = device
         buckets = math.prod(layout.dims)
         self.bits = max(1, (buckets - 1).bit_length())  # the radix sort's passes cover only the key
         with wp.ScopedDevice(device):
