@@ -105,10 +105,16 @@ def cell_coordinate(u: float):
 
 
 @wp.func
+def modulo(c: int, d: int):
+    """c mod d in [0, d) for any sign of c (Warp's % truncates, as C's)."""
+    return (c % d + d) % d
+
+
+@wp.func
 def bucket(cells: Cells, cx: int, cy: int, cz: int):
     """The key of cell (cx, cy, cz): its coordinates wrapped modulo the dimensions, linearised."""
     d = cells.dims
-    return ((cz % d[2] + d[2]) % d[2] * d[1] + (cy % d[1] + d[1]) % d[1]) * d[0] + (cx % d[0] + d[0]) % d[0]
+    return (modulo(cz, d[2]) * d[1] + modulo(cy, d[1])) * d[0] + modulo(cx, d[0])
 
 
 @wp.func
@@ -129,7 +135,7 @@ def span(cells: Cells, p: wp.vec3, radius: float):
         d = cells.dims[a]
         first = cell_coordinate((p[a] - radius) * cells.inv_width)
         last = cell_coordinate((p[a] + radius) * cells.inv_width)
-        lo[a] = (first % d + d) % d
+        lo[a] = modulo(first, d)
         count[a] = wp.min(last - first + 1, d)
     return lo, count
 
