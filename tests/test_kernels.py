@@ -6,6 +6,7 @@ import numpy as np
 import warp as wp
 
 from warpsph.config import scene_from_dict
+from warpsph.forces.artificial_viscosity_monaghan1992 import artificial_viscosity_acceleration
 from warpsph.kernels import (
     cohesion_spline,
     poly6,
@@ -105,6 +106,9 @@ def test_gradients_are_antisymmetric_and_vanish_outside_support():
         np.testing.assert_allclose(plus[key], -minus[key], atol=1e-6 * np.abs(plus[key]).max())
     outside = np.linalg.norm(pts, axis=1) >= H
     assert np.all(plus["w"][outside] == 0) and np.all(plus["grad_spiky"][outside] == 0)
+    # the passes test no r < h for these: the accelerations of listed pairs beyond h rest on it
+    assert np.all(plus["w_spiky"][outside] == 0) and np.all(plus["laplacian"][outside] == 0)
+    assert np.all(plus["laplacian"][~outside] > 0)
 
 
 def test_spiky_gradient_is_finite_for_coincident_particles():
@@ -141,3 +145,27 @@ def test_a_full_lattice_against_walls_is_at_rest_density_with_no_force():
     solver.substep(1.0)
     np.testing.assert_allclose(solver.field("density"), 1000.0, rtol=1e-5)
     assert np.abs(solver.field("acceleration")).max() < 0.05  # float32 round-off: < 0.5 % of g
+
+
+@wp.kernel
+def _artificial(r_ij: wp.array(dtype=wp.vec3), v_ij: wp.array(dtype=wp.vec3), h: float, out: wp.array(dtype=wp.vec3)):
+    i = wp.tid()
+    d = r_ij[i]
+    grad = spiky_gradient(d, wp.length(d), h)
+    out[i] = artificial_viscosity_acceleration(0.1, 20.0, 0.5 * h, 2.0e-3, 1000.0, 1010.0, d, v_ij[i], grad)
+
+
+def test_artificial_viscosity_acts_on_approaching_pairs_only_as_monaghan_writes_it():
+    rng = np.random.default_rng(5)
+    d = rng.uniform(-0.6 * H, 0.6 * H, (200, 3))
+    v = rng.uniform(-1.0, 1.0, (200, 3))
+    out = wp.zeros(200, dtype=wp.vec3)
+    wp.launch(_artificial, 200, inputs=[wp.array(d, dtype=wp.vec3), wp.array(v, dtype=wp.vec3), H, out], device="cpu")
+    grad = evaluate(d)["grad_spiky"]
+    hs, vr = 0.5 * H, np.einsum("ij,ij->i", v, d)
+    mu = hs * vr / (np.einsum("ij,ij->i", d, d) + 0.01 * hs**2)
+    pi_ij = -0.1 * 20.0 * mu / 1005.0
+    expected = np.where((vr < 0)[:, None], -2.0e-3 * pi_ij[:, None] * grad, 0.0)
+    got = out.numpy()
+    assert np.all(got[vr >= 0] == 0) and (vr < 0).sum() > 50
+    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-6 * np.abs(expected).max())
