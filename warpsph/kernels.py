@@ -35,10 +35,8 @@ def pow9(h: float):
 
 @wp.func
 def poly6(r2: float, h: float):
-    """Müller 2003 eq. 20: W = 315/(64π h⁹) (h² − r²)³ for r ≤ h; takes r² (m²)."""
-    if r2 >= h * h:
-        return 0.0
-    d = h * h - r2
+    """Müller 2003 eq. 20: W = 315/(64π h⁹) (h² − r²)³ for r ≤ h, 0 beyond (no branch); takes r² (m²)."""
+    d = wp.max(h * h - r2, 0.0)
     return 315.0 / (64.0 * PI * pow9(h)) * d * d * d
 
 
