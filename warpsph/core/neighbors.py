@@ -238,12 +238,15 @@ def list_within(
                     j = row
                     if sorted_points == 0:
                         j = cells.ids[row]
-                    if sorted_points == 0 or row != k:
-                        d = minimum_image(xi - points[j], nbrs.period, nbrs.inv_period)
-                        if wp.dot(d, d) < r2:
-                            if c < slots:
-                                index[base + c * stride] = j
-                            c += 1
+                    d = minimum_image(xi - points[j], nbrs.period, nbrs.inv_period)
+                    near = wp.dot(d, d) < r2 and (sorted_points == 0 or row != k)
+                    if nbrs.half != 0:  # the CPU: a store every candidate, and no branch on it to mispredict
+                        index[base + wp.min(c, slots - 1) * stride] = j
+                        c += int(near)
+                    elif near:
+                        if c < slots:
+                            index[base + c * stride] = j
+                        c += 1
     return c
 
 
