@@ -106,16 +106,19 @@ def test_lists_are_right_across_a_period_of_two_cells(lists_kind):
     assert_lists_match_brute_force(sim)
 
 
-def test_the_cell_table_holds_each_buckets_sorted_rows():
-    """start[b] is the first sorted row of key ≥ b, keys the wrapped cell coordinates linearised;
-    points far outside the table (and a NaN, which goes to bucket 0) index inside it."""
-    layout = cells.GridLayout(0.02, (5, 4, 3), (0.0, 0.0, 0.0))
+@pytest.mark.parametrize("x_split", [1, 3])
+def test_the_cell_table_holds_each_buckets_sorted_rows(x_split):
+    """start[b] is the first sorted row of key ≥ b, keys the wrapped cell coordinates linearised
+    (cells ``x_split`` times narrower along x); points far outside the table (and a NaN, which goes
+    to bucket 0) index inside it."""
+    layout = cells.GridLayout(0.02, (5, 4, 3), (0.0, 0.0, 0.0), x_split)
     rng = np.random.default_rng(2)
     x = rng.uniform(-0.3, 0.3, (500, 3)).astype(np.float32)
     x[0] = np.nan
     grid = cells.CellGrid(layout, 600, "cpu")
     grid.build(wp.array(x, dtype=wp.vec3, device="cpu"), len(x))
-    coords = np.floor(np.nan_to_num(x, nan=0.0) / np.float32(0.02)).astype(np.int64)
+    inv_width = np.array([1.0 / w for w in layout.widths], dtype=np.float32)
+    coords = np.floor(np.nan_to_num(x, nan=0.0) * inv_width).astype(np.int64)
     wrapped = coords % np.array(layout.dims)
     keys = (wrapped[:, 2] * 4 + wrapped[:, 1]) * 5 + wrapped[:, 0]
     order = grid.order.numpy()[: len(x)]

@@ -33,24 +33,37 @@ import warp as wp
 from warpsph.errors import ConfigError
 
 HASH_GRID_DIM = 128  # buckets along a non-periodic axis
+# cells this many times narrower along x on the CPU (GridLayout.for_scene); measured below
+CPU_X_SPLIT = 4
 CELL_POINT_BYTES = 16  # device bytes a point: keys and indices, each a radix sort's double buffer
 
 
 @dataclass(frozen=True)
 class GridLayout:
-    """Cell width (m), table dimensions (buckets) and periods (m, 0 = not periodic) of a scene."""
+    """Cell width (m), table dimensions (buckets) and periods (m, 0 = not periodic) of a scene; the
+    cells along x are ``x_split`` times narrower (:attr:`widths`)."""
 
     cell_width: float
     dims: tuple[int, int, int]
     period: tuple[float, float, float]
+    x_split: int = 1
+
+    @property
+    def widths(self) -> tuple[float, float, float]:
+        """Cell widths along x, y, z (m)."""
+        return (self.cell_width / self.x_split, self.cell_width, self.cell_width)
 
     @classmethod
     def for_scene(
-        cls, support_radius: float, periods: dict[int, float], extent: np.ndarray | None = None
+        cls, support_radius: float, periods: dict[int, float], extent: np.ndarray | None = None, x_split: int = 1
     ) -> GridLayout:
         """The layout with the smallest cell ≥ h that tiles every period exactly, and along the other
         axes as many buckets as cells span ``extent`` (m, e.g. the container's size), at most
-        ``HASH_GRID_DIM``: a small scene then clears and scans a small table every build.
+        ``HASH_GRID_DIM`` (along x, ``x_split`` times as many of cells as much narrower): a small
+        scene then clears and scans a small table every build.
+
+        Cells ``x_split`` times narrower along x cost a walk nothing (a line of them is still one
+        range of rows) and narrow its box along x from 3–4 cells of h to 2.2 h + h/x_split.
 
         Raises :class:`ConfigError` if a period is shorter than 2h or the periods share no such cell.
         """
@@ -62,21 +75,23 @@ class GridLayout:
                     f"{2 * h:g} m; make the container at least that long along it"
                 )
 
+        split = (x_split, 1, 1)
+
         def buckets(width: float, axis: int) -> int:
             if extent is None:
                 return HASH_GRID_DIM
-            return int(min(HASH_GRID_DIM, math.ceil(extent[axis] / width) + 3))
+            return int(min(HASH_GRID_DIM * split[axis], math.ceil(extent[axis] * split[axis] / width) + 3))
 
         if not periods:
-            return cls(h, tuple(buckets(h, a) for a in range(3)), (0.0, 0.0, 0.0))
+            return cls(h, tuple(buckets(h, a) for a in range(3)), (0.0, 0.0, 0.0), x_split)
         first_axis, first = next(iter(periods.items()))
         for cells in range(max(1, math.floor(first / h * (1 + 1e-9))), 0, -1):
             width = first / cells
             counts = {a: length / width for a, length in periods.items()}
             if all(abs(c - round(c)) < 1e-6 * c for c in counts.values()):
-                dims = tuple(round(counts[a]) if a in counts else buckets(width, a) for a in range(3))
+                dims = tuple(round(counts[a]) * split[a] if a in counts else buckets(width, a) for a in range(3))
                 period = tuple(periods.get(a, 0.0) for a in range(3))
-                return cls(width, dims, period)
+                return cls(width, dims, period, x_split)
         raise ConfigError(
             f"periodic: the periods {sorted(periods.values())} m share no cell width ≥ h = {h:g} m; "
             f"make their lengths whole multiples of one length ≥ h (axis {'xyz'[first_axis]} first)"
@@ -92,7 +107,7 @@ class Cells:
     start: wp.array(dtype=int)
     ids: wp.array(dtype=int)
     dims: wp.vec3i
-    inv_width: float  # 1/m
+    inv_width: wp.vec3  # 1/m, along each axis
 
 
 @wp.func
@@ -120,7 +135,7 @@ def bucket(cells: Cells, cx: int, cy: int, cz: int):
 @wp.func
 def key_of(cells: Cells, p: wp.vec3):
     """The key of the cell holding p (m)."""
-    u = p * cells.inv_width
+    u = wp.cw_mul(p, cells.inv_width)
     return bucket(cells, cell_coordinate(u[0]), cell_coordinate(u[1]), cell_coordinate(u[2]))
 
 
@@ -133,8 +148,8 @@ def span(cells: Cells, p: wp.vec3, radius: float):
     count = wp.vec3i(0)
     for a in range(3):
         d = cells.dims[a]
-        first = cell_coordinate((p[a] - radius) * cells.inv_width)
-        last = cell_coordinate((p[a] + radius) * cells.inv_width)
+        first = cell_coordinate((p[a] - radius) * cells.inv_width[a])
+        last = cell_coordinate((p[a] + radius) * cells.inv_width[a])
         lo[a] = modulo(first, d)
         count[a] = wp.min(last - first + 1, d)
     return lo, count
@@ -193,7 +208,7 @@ class CellGrid:
             scan_bytes = wp.utils.array_scan_temp_storage_size(buckets + 1, int, device=device)  # 0 on a CPU
             self.scan_storage = wp.empty(scan_bytes, dtype=wp.uint8) if scan_bytes else None
             self.view.dims = wp.vec3i(*layout.dims)
-            self.view.inv_width = 1.0 / layout.cell_width
+            self.view.inv_width = wp.vec3(*(1.0 / w for w in layout.widths))
 
     @property
     def order(self) -> wp.array:

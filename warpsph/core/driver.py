@@ -19,7 +19,7 @@ import warp as wp
 
 from warpsph.config import Scene
 from warpsph.core.boundaries import Walls, make_domain, periods
-from warpsph.core.cells import GridLayout
+from warpsph.core.cells import CPU_X_SPLIT, GridLayout
 from warpsph.core.emitters import EmitterSchedule
 from warpsph.core.integration import integrate_kernel
 from warpsph.core.neighbors import NeighborSearch, account_move
@@ -85,11 +85,12 @@ class Simulation:
         capacity = len(positions) + sum(e.reserve for e in self.emitters)
         rho0 = self.params.rest_density
         densities = np.full(len(positions), rho0) if densities is None else np.asarray(densities, dtype=float)
+        x_split = CPU_X_SPLIT if self.device.is_cpu else 1
         if container is None:
-            layout = GridLayout.for_scene(h, {})
+            layout = GridLayout.for_scene(h, {}, x_split=x_split)
         else:
             lo, hi = container.bounds()
-            layout = GridLayout.for_scene(h, periods(scene), np.subtract(hi, lo))
+            layout = GridLayout.for_scene(h, periods(scene), np.subtract(hi, lo), x_split)
         with wp.ScopedDevice(self.device):
             # Start at rest density (or the blocks' hydrostatic density): the continuity equation then
             # keeps free-surface particles from being under-dense (a summation density would make them so).
