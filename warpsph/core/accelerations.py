@@ -119,29 +119,31 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
         d: wp.vec3, params: SphParams, v_i: wp.vec3, rho_i: float, p_i: float, n_i: wp.vec3, surface_i: bool,
         v_j: wp.vec3, rho_j: float, p_j: float, n_j: wp.vec3,
     ):  # fmt: skip
-        """a_ij (m/s²), fluid neighbour j's terms at x_i − x_j = d (m); zero beyond h. Only surface
-        tension, whose curvature term does not vanish there, tests r < h: the kernels' own zeros
-        beyond h spare the other terms a branch per pair (:func:`~warpsph.kernels.spiky_gradient`)."""
+        """a_ij (m/s²), fluid neighbour j's terms at x_i − x_j = d (m); zero beyond h. A GPU skips
+        pairs beyond h; the CPU (``half``) computes their zeros, which the kernels give there
+        (:func:`~warpsph.kernels.spiky_gradient`), rather than mispredict the test: the slab's
+        pass −20 % (on an H100 the same cost the 1e6 box 22 %). Surface tension, whose curvature
+        term does not vanish beyond h, tests it on both."""
         h = params.support_radius
         r2 = wp.dot(d, d)
-        r = wp.sqrt(r2)
-        grad_w = params.gradient_scale * spiky_gradient(d, r, h)
         f = wp.vec3(0.0)
-        if wp.static(with_pressure):
-            f += pressure_acceleration(params.mass, p_i, rho_i, p_j, rho_j, grad_w)
-        if wp.static(viscous):
-            lap_w = viscosity_laplacian(r, h)
-            f += viscosity_acceleration(params.viscosity, params.mass, rho_i, rho_j, v_i, v_j, lap_w)
-        if wp.static(artificial):
-            f += artificial_viscosity_acceleration(
-                params.artificial_viscosity, params.sound_speed, 0.5 * h,
-                params.mass, rho_i, rho_j, d, v_i - v_j, grad_w,
-            )  # fmt: skip
-        if wp.static(tension):
-            if r2 < h * h:
+        if wp.static(half) or r2 < h * h:
+            r = wp.sqrt(r2)
+            grad_w = params.gradient_scale * spiky_gradient(d, r, h)
+            if wp.static(with_pressure):
+                f += pressure_acceleration(params.mass, p_i, rho_i, p_j, rho_j, grad_w)
+            if wp.static(viscous):
+                lap_w = viscosity_laplacian(r, h)
+                f += viscosity_acceleration(params.viscosity, params.mass, rho_i, rho_j, v_i, v_j, lap_w)
+            if wp.static(artificial):
+                f += artificial_viscosity_acceleration(
+                    params.artificial_viscosity, params.sound_speed, 0.5 * h,
+                    params.mass, rho_i, rho_j, d, v_i - v_j, grad_w,
+                )  # fmt: skip
+            if wp.static(tension):
                 # a pair acts when either particle is at the surface (|n| > l, Wang 2023): the
                 # same test from both sides, so the pair forces stay opposite (momentum kept)
-                if surface_i or wp.length(n_j) > params.surface_threshold:
+                if r2 < h * h and (surface_i or wp.length(n_j) > params.surface_threshold):
                     f += surface_tension_acceleration(
                         params.surface_tension, params.rest_density, params.mass,
                         rho_i, rho_j, d, r, n_i, n_j, h,
@@ -154,18 +156,20 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
         sums_b: wp.vec2,
     ):  # fmt: skip
         """a_ib (m/s²), wall neighbour b's terms at x_i − x_b = d (m): pressure against its Adami
-        2012 pressure, Akinci 2012 friction; zero beyond h (through ∇W, without a branch)."""
+        2012 pressure, Akinci 2012 friction; zero beyond h (tested as in ``pair_acceleration``)."""
         h = params.support_radius
-        grad_w = params.gradient_scale * spiky_gradient(d, wp.length(d), h)
+        r2 = wp.dot(d, d)
         f = wp.vec3(0.0)
-        if wp.static(with_pressure):
-            p_b = wp.where(sums_b[1] > 0.0, wp.max(sums_b[0] / sums_b[1], 0.0), 0.0)
-            f += pressure_acceleration(psi_b, p_i, rho_i, p_b, params.rest_density, grad_w)
-        if wp.static(friction):
-            f += artificial_viscosity_acceleration(
-                params.wall_friction, params.sound_speed, 0.5 * h,
-                psi_b, rho_i, params.rest_density, d, v_i - v_b, grad_w,
-            )  # fmt: skip
+        if wp.static(half) or r2 < h * h:
+            grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
+            if wp.static(with_pressure):
+                p_b = wp.where(sums_b[1] > 0.0, wp.max(sums_b[0] / sums_b[1], 0.0), 0.0)
+                f += pressure_acceleration(psi_b, p_i, rho_i, p_b, params.rest_density, grad_w)
+            if wp.static(friction):
+                f += artificial_viscosity_acceleration(
+                    params.wall_friction, params.sound_speed, 0.5 * h,
+                    psi_b, rho_i, params.rest_density, d, v_i - v_b, grad_w,
+                )  # fmt: skip
         return f
 
     @wp.func

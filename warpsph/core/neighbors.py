@@ -20,6 +20,7 @@ minimum image (:mod:`warpsph.core.cells`).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import warp as wp
@@ -200,97 +201,105 @@ def record_count(totals: wp.array(dtype=int), slot: int, value: int):
         wp.atomic_max(totals, slot, value)
 
 
-@wp.func
-def list_within(
-    cells: Cells,
-    points: wp.array(dtype=wp.vec3),
-    sorted_points: int,
-    xi: wp.vec3,
-    k: int,
-    half: int,
-    radius: float,
-    nbrs: Neighbors,
-    index: wp.array(dtype=int),
-    base: int,
-    stride: int,
-    slots: int,
-):
-    """Write the points within ``radius`` (m) of xi, row k's, to ``index[base + c·stride]`` for the
-    first ``slots`` of them, and return how many there are. The cells around xi are walked a line
-    of buckets along x at a time, each line's rows one range. ``sorted_points``: ``points`` are in
-    the cells' sorted order, so a candidate is its row (the fluid; row k itself is skipped), else
-    ``cells.ids`` names it (the walls). With ``half``, only rows after k (a sorted row after k
-    is in a bucket after k's, or in k's after it)."""
-    lo, count = span(cells, xi, radius)
-    lowest = int(0)
-    if half != 0:
-        lowest = k + 1
-    r2 = radius * radius
-    dims = cells.dims
-    c = int(0)
-    for dz in range(count[2]):
-        cz = wrapped(lo[2] + dz, dims[2])
-        for dy in range(count[1]):
-            line = (cz * dims[1] + wrapped(lo[1] + dy, dims[1])) * dims[0]
-            for piece in range(2):
-                first, last = line_rows(cells, line, lo[0], count[0], piece)
-                for row in range(wp.max(first, lowest), last):
-                    j = row
-                    if sorted_points == 0:
-                        j = cells.ids[row]
-                    d = minimum_image(xi - points[j], nbrs.period, nbrs.inv_period)
-                    near = wp.dot(d, d) < r2 and (sorted_points == 0 or row != k)
-                    if nbrs.half != 0:  # the CPU: a store every candidate, and no branch on it to mispredict
-                        index[base + wp.min(c, slots - 1) * stride] = j
-                        c += int(near)
-                    elif near:
-                        if c < slots:
-                            index[base + c * stride] = j
-                        c += 1
-    return c
+@functools.cache
+def fill_kernel(half: bool) -> wp.Kernel:
+    """The list build for lists of each pair once (``half``, the CPU) or both ways (a GPU). The CPU
+    stores every candidate and counts those within reach, without a branch on the distance that it
+    would mispredict (the slab's build 6.5 against 7.5 ms); a GPU stores only those (its stores
+    are memory traffic)."""
 
+    @wp.func
+    def list_within(
+        cells: Cells,
+        points: wp.array(dtype=wp.vec3),
+        sorted_points: int,
+        xi: wp.vec3,
+        k: int,
+        later: int,
+        radius: float,
+        nbrs: Neighbors,
+        index: wp.array(dtype=int),
+        base: int,
+        stride: int,
+        slots: int,
+    ):
+        """Write the points within ``radius`` (m) of xi, row k's, to ``index[base + c·stride]`` for the
+        first ``slots`` of them, and return how many there are. The cells around xi are walked a line
+        of buckets along x at a time, each line's rows one range. ``sorted_points``: ``points`` are in
+        the cells' sorted order, so a candidate is its row (the fluid; row k itself is skipped), else
+        ``cells.ids`` names it (the walls). With ``later``, only rows after k (a sorted row after k
+        is in a bucket after k's, or in k's after it)."""
+        lo, count = span(cells, xi, radius)
+        lowest = int(0)
+        if later != 0:
+            lowest = k + 1
+        r2 = radius * radius
+        dims = cells.dims
+        c = int(0)
+        for dz in range(count[2]):
+            cz = wrapped(lo[2] + dz, dims[2])
+            for dy in range(count[1]):
+                line = (cz * dims[1] + wrapped(lo[1] + dy, dims[1])) * dims[0]
+                for piece in range(2):
+                    first, last = line_rows(cells, line, lo[0], count[0], piece)
+                    for row in range(wp.max(first, lowest), last):
+                        j = row
+                        if sorted_points == 0:
+                            j = cells.ids[row]
+                        d = minimum_image(xi - points[j], nbrs.period, nbrs.inv_period)
+                        near = wp.dot(d, d) < r2 and (sorted_points == 0 or row != k)
+                        if wp.static(half):  # the CPU: a store every candidate, and no branch on it to mispredict
+                            index[base + wp.min(c, slots - 1) * stride] = j
+                            c += int(near)
+                        elif near:
+                            if c < slots:
+                                index[base + c * stride] = j
+                            c += 1
+        return c
 
-@wp.kernel(enable_backward=False)
-def fill_lists(
-    cells: Cells,
-    x: wp.array(dtype=wp.vec3),
-    wall_cells: Cells,
-    wall_x: wp.array(dtype=wp.vec3),
-    walls: int,
-    radius: float,
-    nbrs: Neighbors,
-    totals: wp.array(dtype=int),
-    motion: wp.array(dtype=float),
-    stale: wp.array(dtype=int),
-):
-    """Row k's fluid neighbours (itself excluded; with ``half``, only those of a later row) and, with
-    ``walls``, its wall particles within the list radius (m), from x in cell order. totals = (most
-    fluid neighbours of a row, most wall neighbours) of this build, then an overflow flag and the
-    same maxima since the driver cleared them: a row with more neighbours than slots keeps the
-    first ones, and the driver redoes the chunk with more slots. Resets the distance travelled
-    since the build."""
-    k = wp.tid()
-    xi = x[k]
-    c = list_within(
-        cells, x, 1, xi, k, nbrs.half, radius, nbrs, nbrs.index, k * nbrs.row_stride, nbrs.slot_stride, nbrs.slots
-    )
-    nbrs.count[k] = c
-    m = int(0)
-    if walls != 0:
-        m = list_within(
-            wall_cells, wall_x, 0, xi, k, 0, radius, nbrs, nbrs.wall_index, k * nbrs.wall_row_stride,
-            nbrs.wall_slot_stride, nbrs.wall_slots,
-        )  # fmt: skip
-    nbrs.wall_count[k] = m
-    record_count(totals, 0, c)
-    record_count(totals, 1, m)
-    record_count(totals, 3, c)
-    record_count(totals, 4, m)
-    if c > nbrs.slots or m > nbrs.wall_slots:
-        totals[2] = 1  # sticky until the driver clears it
-    if k == 0:
-        motion[TRAVEL] = 0.0
-        stale[0] = 0
+    @wp.kernel(enable_backward=False, module="unique")
+    def fill_lists(
+        cells: Cells,
+        x: wp.array(dtype=wp.vec3),
+        wall_cells: Cells,
+        wall_x: wp.array(dtype=wp.vec3),
+        walls: int,
+        radius: float,
+        nbrs: Neighbors,
+        totals: wp.array(dtype=int),
+        motion: wp.array(dtype=float),
+        stale: wp.array(dtype=int),
+    ):
+        """Row k's fluid neighbours (itself excluded; with ``half``, only those of a later row) and, with
+        ``walls``, its wall particles within the list radius (m), from x in cell order. totals = (most
+        fluid neighbours of a row, most wall neighbours) of this build, then an overflow flag and the
+        same maxima since the driver cleared them: a row with more neighbours than slots keeps the
+        first ones, and the driver redoes the chunk with more slots. Resets the distance travelled
+        since the build."""
+        k = wp.tid()
+        xi = x[k]
+        c = list_within(
+            cells, x, 1, xi, k, nbrs.half, radius, nbrs, nbrs.index, k * nbrs.row_stride, nbrs.slot_stride, nbrs.slots
+        )
+        nbrs.count[k] = c
+        m = int(0)
+        if walls != 0:
+            m = list_within(
+                wall_cells, wall_x, 0, xi, k, 0, radius, nbrs, nbrs.wall_index, k * nbrs.wall_row_stride,
+                nbrs.wall_slot_stride, nbrs.wall_slots,
+            )  # fmt: skip
+        nbrs.wall_count[k] = m
+        record_count(totals, 0, c)
+        record_count(totals, 1, m)
+        record_count(totals, 3, c)
+        record_count(totals, 4, m)
+        if c > nbrs.slots or m > nbrs.wall_slots:
+            totals[2] = 1  # sticky until the driver clears it
+        if k == 0:
+            motion[TRAVEL] = 0.0
+            stale[0] = 0
+
+    return fill_lists
 
 
 @wp.func
@@ -358,7 +367,7 @@ class NeighborSearch:
         self.settled = settled_neighbours(spacing or 0.5 * support_radius, self.radius)
         with wp.ScopedDevice(device):
             self.cells = CellGrid(layout, capacity, device)
-            self.totals = wp.zeros(6, dtype=int)  # see fill_lists; [5]: stale lists were used
+            self.totals = wp.zeros(6, dtype=int)  # see fill_kernel; [5]: stale lists were used
             self.motion = wp.array([0.0, 0.5 * SKIN * support_radius, wall_speed, 0.0], dtype=float)
             self.stale = wp.ones(1, dtype=int)
             self.view = Neighbors()
@@ -399,7 +408,7 @@ class NeighborSearch:
         with wp.ScopedDevice(self.device):
             self.totals[:2].zero_()
             wp.launch(
-                fill_lists,
+                fill_kernel(bool(self.view.half)),
                 n,
                 inputs=(self.cells.view, x, wall_cells, wall_x, int(walls is not None), self.radius, self.view),
                 outputs=(self.totals, self.motion, self.stale),
