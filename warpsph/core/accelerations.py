@@ -119,11 +119,14 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
         d: wp.vec3, params: SphParams, v_i: wp.vec3, rho_i: float, p_i: float, n_i: wp.vec3, surface_i: bool,
         v_j: wp.vec3, rho_j: float, p_j: float, n_j: wp.vec3,
     ):  # fmt: skip
-        """a_ij (m/s²), fluid neighbour j's terms at x_i − x_j = d (m); zero beyond h. A GPU skips
-        pairs beyond h; the CPU (``half``) computes their zeros, which the kernels give there
-        (:func:`~warpsph.kernels.spiky_gradient`), rather than mispredict the test: the slab's
-        pass −20 % (on an H100 the same cost the 1e6 box 22 %). Surface tension, whose curvature
-        term does not vanish beyond h, tests it on both."""
+        """a_ij (m/s²), fluid neighbour j's terms at x_i − x_j = d (m); zero beyond h.
+
+        A GPU skips the pairs beyond h, and the receding pairs' artificial viscosity; the CPU
+        (``half``) computes their zeros (the kernels vanish beyond h, Π_ij for v_ij·r_ij ≥ 0)
+        rather than mispredict either test: its slab pass took 2.4–3.0 against 2.9–3.8 ms. On an
+        H200 the CPU's way cost the 1e6 box's pass 18 % (0.44 against 0.36 ms a substep), all of
+        it the receding pairs' test. Surface tension, whose curvature term does not vanish beyond
+        h, tests r < h on both."""
         h = params.support_radius
         r2 = wp.dot(d, d)
         f = wp.vec3(0.0)
@@ -136,10 +139,11 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
                 lap_w = viscosity_laplacian(r, h)
                 f += viscosity_acceleration(params.viscosity, params.mass, rho_i, rho_j, v_i, v_j, lap_w)
             if wp.static(artificial):
-                f += artificial_viscosity_acceleration(
-                    params.artificial_viscosity, params.sound_speed, 0.5 * h,
-                    params.mass, rho_i, rho_j, d, v_i - v_j, grad_w,
-                )  # fmt: skip
+                if wp.static(half) or wp.dot(v_i - v_j, d) < 0.0:  # (receding pairs: see the docstring)
+                    f += artificial_viscosity_acceleration(
+                        params.artificial_viscosity, params.sound_speed, 0.5 * h,
+                        params.mass, rho_i, rho_j, d, v_i - v_j, grad_w,
+                    )  # fmt: skip
             if wp.static(tension):
                 # a pair acts when either particle is at the surface (|n| > l, Wang 2023): the
                 # same test from both sides, so the pair forces stay opposite (momentum kept)
@@ -166,10 +170,11 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
                 p_b = wp.where(sums_b[1] > 0.0, wp.max(sums_b[0] / sums_b[1], 0.0), 0.0)
                 f += pressure_acceleration(psi_b, p_i, rho_i, p_b, params.rest_density, grad_w)
             if wp.static(friction):
-                f += artificial_viscosity_acceleration(
-                    params.wall_friction, params.sound_speed, 0.5 * h,
-                    psi_b, rho_i, params.rest_density, d, v_i - v_b, grad_w,
-                )  # fmt: skip
+                if wp.static(half) or wp.dot(v_i - v_b, d) < 0.0:
+                    f += artificial_viscosity_acceleration(
+                        params.wall_friction, params.sound_speed, 0.5 * h,
+                        psi_b, rho_i, params.rest_density, d, v_i - v_b, grad_w,
+                    )  # fmt: skip
         return f
 
     @wp.func

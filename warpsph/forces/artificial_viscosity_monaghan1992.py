@@ -20,7 +20,7 @@ def artificial_viscosity_acceleration(
     grad_w: wp.vec3,
 ):
     """a_i += −m_j Π_ij ∇W_ij, Π_ij = −α c h_s μ_ij / ρ̄_ij, μ_ij = v_ij·r_ij / (r² + 0.01 h_s²) if < 0."""
-    vr = wp.min(wp.dot(v_ij, r_ij), 0.0)  # 0 for receding pairs, without a branch (CPU: −10 % a pass)
+    vr = wp.min(wp.dot(v_ij, r_ij), 0.0)  # 0 for receding pairs, without a branch (a GPU's caller skips them)
     mu = smoothing_length * vr / (wp.dot(r_ij, r_ij) + 0.01 * smoothing_length * smoothing_length)
     pi_ij = -alpha * sound_speed * mu / (0.5 * (density_i + density_j))
     return -mass_j * pi_ij * grad_w
