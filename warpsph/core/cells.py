@@ -1,16 +1,18 @@
-"""Cells: points bucketed in cubic cells at least one support radius h wide, as a table of the
+"""Cells: points bucketed in cells at least one support radius h wide (a CPU's a quarter of that
+along x: ``CPU_X_SPLIT``), as a table of the
 contiguous range of cell-sorted rows each bucket holds (the hash grid of Green 2008, "Particle
 Simulation using CUDA", NVIDIA, which ``wp.HashGrid`` builds too, here with its table open to the
 kernels).
 
-A point's cell is (⌊x/w⌋, ⌊y/w⌋, ⌊z/w⌋), wrapped modulo the table's dimensions (a hash: far cells
-may share a bucket, and a query tests distances anyway), and its key is the bucket's linear index,
-x fastest. A build counts each key's points, sorts the points' indices by key (a radix sort over
-only the key's bits) and takes each key's first row from the counts' prefix sums, so buckets that
-follow each other along x hold rows that follow each other. A query walks the box of its radius
-(3 or 4 cells an axis, each bucket once) a line along x at a time, each line one range of rows
-(two where it wraps). Rows are in key order, so a pass that lists each pair once, in its first
-row, takes only the rows after its own from each range: half the candidates, with no test a cell.
+A point's cell is (⌊x/w_x⌋, ⌊y/w⌋, ⌊z/w⌋), w_x = w or narrower (``GridLayout.x_split``), wrapped
+modulo the table's dimensions (a hash: far cells may share a bucket, and a query tests distances
+anyway), and its key is the bucket's linear index, x fastest. A build counts each key's points,
+sorts the points' indices by key (a radix sort over only the key's bits) and takes each key's first
+row from the counts' prefix sums, so buckets that follow each other along x hold rows that follow
+each other. A query walks the box of its radius (3 or 4 cells of h an axis, each bucket once) a line
+along x at a time, each line one range of rows (two where it wraps). Rows are in key order, so a
+pass that lists each pair once, in its first row, takes only the rows after its own from each range:
+half the candidates, with no test a cell.
 
 Against ``wp.HashGrid``'s query (27–64 buckets a point, each point through its index), on the
 2-core CPU the slab dam break's list fill went from 13.4 to 7.2–7.9 ms a build, and on an H100
@@ -33,7 +35,8 @@ import warp as wp
 from warpsph.errors import ConfigError
 
 HASH_GRID_DIM = 128  # buckets along a non-periodic axis
-# cells this many times narrower along x on the CPU (GridLayout.for_scene); measured below
+# cells this many times narrower along x on the CPU (GridLayout.for_scene): the slab's list build
+# 7.40 ms against 8.36 ms with cells of h (7.62 at 2); GPUs keep cells of h (not measured there)
 CPU_X_SPLIT = 4
 CELL_POINT_BYTES = 16  # device bytes a point: keys and indices, each a radix sort's double buffer
 
@@ -59,8 +62,8 @@ class GridLayout:
     ) -> GridLayout:
         """The layout with the smallest cell ≥ h that tiles every period exactly, and along the other
         axes as many buckets as cells span ``extent`` (m, e.g. the container's size), at most
-        ``HASH_GRID_DIM`` (along x, ``x_split`` times as many of cells as much narrower): a small
-        scene then clears and scans a small table every build.
+        ``HASH_GRID_DIM`` (along x ``x_split`` times as many, the cells being that much narrower):
+        a small scene then clears and scans a small table every build.
 
         Cells ``x_split`` times narrower along x cost a walk nothing (a line of them is still one
         range of rows) and narrow its box along x from 3–4 cells of h to 2.2 h + h/x_split.
