@@ -140,7 +140,7 @@ def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
                 d0 = separation(nbrs, xi, wall_x[b0])
                 d1 = separation(nbrs, xi, wall_x[b1])
                 # a GPU skips the atomics beyond h; the CPU adds their zeros (poly6 vanishes
-                # there), without a branch it would mispredict (the slab's density pass −7–9 %)
+                # there) rather than take a branch it mispredicts (the slab's density pass −7–9 %)
                 if wp.static(half) or wp.dot(d0, d0) < h * h:
                     wp.atomic_add(wall_sums, b0, wall_pressure_term(-d0, h, p, rho, g))
                 if wp.static(half) or (w1 > 0.0 and wp.dot(d1, d1) < h * h):
