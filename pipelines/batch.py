@@ -28,14 +28,16 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from warpsph.config import load_model, scene_from_dict, scene_with
+from warpsph.config import NAME_PATTERN
 from warpsph.errors import ConfigError
+from warpsph.paths import claim_group
+from warpsph.reader import load_model, read_manifest, scene_from_dict, scene_with
 
 
 class Sweep(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
+    name: str = Field(pattern=NAME_PATTERN)
     base: str
     common: dict[str, object] = Field(default={}, alias="set")
     grid: dict[str, list] | None = None
@@ -107,12 +109,12 @@ def run_one(spec: dict) -> dict:
     record = {"run": spec["id"], **spec["params"], "worker": WORKER["slot"], "pid": os.getpid()}
     try:
         scene = scene_from_dict(spec["scene"], spec["id"])
-        manifest = run_scene(
-            scene, out, device=spec.get("device") or WORKER["device"], progress=False,
-            resume=bool(spec.get("resume")) and resumable(out, scene),
-        )  # fmt: skip
+        mode = "new"
+        if spec.get("resume"):  # a run of an unfinished sweep goes on from its checkpoint, else starts again
+            mode = "resume" if resumable(out, scene) else "overwrite"
+        manifest = run_scene(scene, out, device=spec.get("device") or WORKER["device"], progress=False, mode=mode)
     except SimulationDiverged as exc:
-        manifest = json.loads((out / "manifest.json").read_text())
+        manifest = read_manifest(out) or {}
         manifest.setdefault("diagnostic", str(exc))
     except ConfigError as exc:
         return {**record, "status": "rejected", "diagnostic": str(exc)}
@@ -213,10 +215,12 @@ def resumable(out: Path, scene) -> bool:
 
 def completed(out: Path, scene: dict) -> dict | None:
     """The manifest of a completed run of this very scene in ``out`` (else None: run it again)."""
-    path = out / "manifest.json"
-    if not path.is_file():
+    try:
+        manifest = read_manifest(out)
+    except ConfigError:  # a damaged manifest: the run is done again
         return None
-    manifest = json.loads(path.read_text())
+    if manifest is None:
+        return None
     same = manifest.get("scene_sha256") == scene_from_dict(scene, str(out)).digest()
     return manifest if manifest.get("status") == "completed" and same else None
 
@@ -264,11 +268,18 @@ def run_batch(
     resume: bool = False,
     devices: list[str] | None = None,
     progress: bool = True,
+    overwrite: bool = False,
 ) -> list[dict]:
-    """Run a sweep; returns one record per run and writes ``summary.csv`` and ``summary.md``."""
+    """Run a sweep into ``out_root/<name>`` (claimed whole: :func:`warpsph.paths.claim_group`);
+    returns one record per run and writes ``summary.csv`` and ``summary.md``."""
     sweep, runs = expand(path)
-    out = out_root / sweep.name
-    out.mkdir(parents=True, exist_ok=True)
+    mode = "resume" if resume else "overwrite" if overwrite else "new"
+    digests = [(run["id"], scene_from_dict(run["scene"], run["id"]).digest()) for run in runs]
+    with claim_group(out_root, sweep.name, "sweep", path, digests, mode, "batch"):
+        return _run_sweep(sweep, runs, out_root / sweep.name, workers, dask, scheduler, resume, devices, progress)
+
+
+def _run_sweep(sweep, runs, out, workers, dask, scheduler, resume, devices, progress) -> list[dict]:
     todo = []
     for run in runs:
         run["out"] = str(out / run["id"])
@@ -282,7 +293,7 @@ def run_batch(
         if run["id"] in records:
             rows.append(records[run["id"]])
         else:
-            manifest = json.loads((Path(run["out"]) / "manifest.json").read_text())
+            manifest = read_manifest(Path(run["out"]))
             rows.append({"run": run["id"], **run["params"], "status": manifest["status"], "skipped": "resume",
                          "particles": manifest["particles"], "steps": manifest["steps"],
                          "wall_time_s": round(manifest["wall_time_s"], 3)})  # fmt: skip

@@ -16,7 +16,7 @@ import time
 
 import warp as wp
 
-from warpsph.config import load_scene
+from warpsph.reader import load_scene
 from warpsph.run import build_solver, solve_summary
 
 FPS = 60.0

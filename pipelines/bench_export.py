@@ -19,7 +19,7 @@ from pathlib import Path
 import warp as wp
 
 from pipelines.report import write_report
-from warpsph.config import scene_from_dict
+from warpsph.reader import scene_from_dict
 from warpsph.run import run_scene
 
 

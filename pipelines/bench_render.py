@@ -20,7 +20,8 @@ import warp as wp
 
 from pipelines.report import write_report
 from warpsph.cli import parse_size
-from warpsph.config import Render, scene_from_dict
+from warpsph.config import Render
+from warpsph.reader import scene_from_dict
 from warpsph.render import Renderer, check_backend, write_png
 
 

@@ -23,7 +23,7 @@ import time
 import warp as wp
 
 from pipelines.report import write_report
-from warpsph.config import scene_from_dict
+from warpsph.reader import scene_from_dict
 from warpsph.run import build_solver, frame_fields
 from warpsph.surface import with_surface
 

@@ -22,10 +22,10 @@ import numpy as np
 import warp as wp
 import warp.examples.core.example_sph as reference
 
-from warpsph.config import scene_from_dict
 from warpsph.core import neighbors as neighbor_search
 from warpsph.core.cells import HASH_GRID_DIM
 from warpsph.core.driver import MAX_CHUNK
+from warpsph.reader import scene_from_dict
 from warpsph.run import build_solver
 
 SPACING = 0.01  # m; support radius h = 2 × spacing

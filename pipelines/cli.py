@@ -18,15 +18,18 @@ def cmd_study(args: argparse.Namespace) -> int:
         path = Path(args.study or "configs/stress/suite.yaml")
         workers = args.workers if args.workers > 1 or args.dask else 2
         if args.map:
-            run_map(path, Path(args.out), [20.0, 60.0, 200.0], [0.5, 1.0, 2.0, 4.0, 8.0], workers, args.dask)
+            run_map(path, Path(args.out), [20.0, 60.0, 200.0], [0.5, 1.0, 2.0, 4.0, 8.0], workers, args.dask,
+                    cli.mode_of(args))  # fmt: skip
             return 0
-        rows = run_suite(path, Path(args.out), workers, args.dask)
+        rows = run_suite(path, Path(args.out), workers, args.dask, cli.mode_of(args))
         failed = [r["case"] for r in rows if r["outcome"] != r["expected"]]
         print(f"{len(rows) - len(failed)}/{len(rows)} cases ended as expected" + (f"; not: {failed}" if failed else ""))
         return 1 if failed else 0
     from pipelines.study_accuracy import run_study
 
-    rows = run_study(Path(args.study), Path(args.out), not args.quiet, args.workers, args.dask, args.resume)
+    if args.study is None:
+        raise ConfigError("study accuracy: give the study file, e.g. configs/studies/hydrostatic_resolution.yaml")
+    rows = run_study(Path(args.study), Path(args.out), not args.quiet, args.workers, args.dask, cli.mode_of(args))
     for r in rows:
         print(f"{r['run']}: {r['particles']} particles, {r['wall_time_s']:.1f} s, {r['metric']} = {r['error']:.4g}")
     return 0
@@ -63,10 +66,16 @@ def cmd_batch(args: argparse.Namespace) -> int:
         return 0
     devices = worker_devices(args)
     rows = run_batch(path, Path(args.out), args.workers, args.dask, args.scheduler, args.resume, devices,
-                     progress=not args.quiet)  # fmt: skip
+                     progress=not args.quiet, overwrite=args.overwrite)  # fmt: skip
     bad = [r["run"] for r in rows if r["status"] != "completed"]
     print(f"{len(rows) - len(bad)}/{len(rows)} runs completed" + (f"; not: {bad}" if bad else ""))
     return 0
+
+
+def positive(text: str) -> int:
+    if not text.isdigit() or not 1 <= int(text) <= 1024:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number from 1 to 1024")
+    return int(text)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -76,10 +85,12 @@ def parser() -> argparse.ArgumentParser:
     study.add_argument("kind", choices=("accuracy", "stability"))
     study.add_argument("study", nargs="?", help="study YAML (configs/studies/, or configs/stress/suite.yaml)")
     study.add_argument("--map", action="store_true", help="stability: sound speed × time-step map")
-    study.add_argument("--workers", type=int, default=1, help="runs at once (process pool or dask; stability: 2)")
+    study.add_argument("--workers", type=positive, default=1, help="runs at once (process pool or dask; stability: 2)")
     study.add_argument("--dask", action="store_true", help="on a dask LocalCluster of --workers")
     study.add_argument("--out", default="outputs/studies", help="root of the study's folder")
-    study.add_argument("--resume", action="store_true", help="accuracy: keep runs already completed")
+    again = study.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true", help="keep the runs already completed, run the rest")
+    again.add_argument("--overwrite", action="store_true", help="replace an earlier study of the same name, whole")
     study.add_argument("--quiet", action="store_true")
     study.set_defaults(func=cmd_study)
 
@@ -87,10 +98,12 @@ def parser() -> argparse.ArgumentParser:
     batch.add_argument("sweep", help="sweep YAML file (configs/sweeps/)")
     batch.add_argument("--out", default="outputs", help="root of the sweep's folder")
     batch.add_argument("--dry-run", action="store_true", help="list the runs and stop")
-    batch.add_argument("--workers", type=int, default=1, help="process-pool (or dask) workers")
+    batch.add_argument("--workers", type=positive, default=1, help="process-pool (or dask) workers")
     batch.add_argument("--dask", action="store_true", help="start a dask LocalCluster of --workers processes")
     batch.add_argument("--scheduler", help="tcp://HOST:PORT of a running dask scheduler")
-    batch.add_argument("--resume", action="store_true", help="skip runs whose manifest says completed")
+    again = batch.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true", help="skip runs whose manifest says completed")
+    again.add_argument("--overwrite", action="store_true", help="replace an earlier sweep of the same name, whole")
     batch.add_argument("--gpus", action="store_true", help="pin each worker to its own GPU (default: CPU)")
     batch.add_argument("--devices", help="comma-separated device per worker, e.g. cuda:0,cuda:1 (repeat to share)")
     batch.add_argument("--quiet", action="store_true")

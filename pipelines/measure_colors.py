@@ -18,7 +18,8 @@ import imageio.v3 as iio
 import numpy as np
 
 from warpsph.config import Render
-from warpsph.io.export import run_frames, run_scene_file
+from warpsph.io.export import run_frames
+from warpsph.reader import run_scene_file
 
 DIFFERS = 12  # a pixel within this (of 255) of the fluid-less view on every channel is not fluid
 

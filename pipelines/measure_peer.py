@@ -70,7 +70,8 @@ import meshio
 import numpy as np
 
 from warpsph import metrics
-from warpsph.config import Scene, scene_with
+from warpsph.config import Scene
+from warpsph.reader import scene_with
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = {"dam_break": ROOT / "configs" / "dam_break_slab.yaml", "hydrostatic": ROOT / "configs" / "hydrostatic.yaml"}

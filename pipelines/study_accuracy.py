@@ -22,7 +22,6 @@ metric, error),
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 from typing import Literal
@@ -30,7 +29,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from warpsph.config import load_model, scene_from_dict, scene_with
+from warpsph.config import NAME_PATTERN
 from warpsph.errors import ConfigError
 from warpsph.io.export import read_run_frames
 from warpsph.metrics import (
@@ -44,6 +43,8 @@ from warpsph.metrics import (
     release_offset,
     residual_height,
 )
+from warpsph.paths import Mode, claim_group
+from warpsph.reader import load_model, read_manifest, scene_from_dict, scene_with
 from warpsph.reference import FRONTS, MARTIN_MOYCE_HEIGHT
 
 ERROR_OF = {"dam_break_front": "front_time_rms", "hydrostatic": "pressure_l2", "droplet": "asphericity"}
@@ -52,7 +53,7 @@ ERROR_OF = {"dam_break_front": "front_time_rms", "hydrostatic": "pressure_l2", "
 class Study(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
+    name: str = Field(pattern=NAME_PATTERN)
     scene: str
     metric: Literal["dam_break_front", "hydrostatic", "droplet"]
     reference: Literal["martin_moyce", "koshizuka_oka"] = "martin_moyce"
@@ -104,12 +105,12 @@ def measure(study: Study, scene, frames: list[dict]) -> dict[str, float]:
 
 
 def run_study(
-    path: Path, out_root: Path, progress: bool = False, workers: int = 1, dask: bool = False, resume: bool = False
+    path: Path, out_root: Path, progress: bool = False, workers: int = 1, dask: bool = False, mode: Mode = "new"
 ) -> list[dict]:
-    """Run every curve × value of a study through the batch executors (with ``resume``, not those
+    """Run every curve × value of a study through the batch executors into ``out_root/<name>``
+    (claimed whole, in ``mode``: :func:`warpsph.paths.claim_group`; with ``resume``, not the runs
     already completed with the same scene), then measure each run and write the study's table and
     plots; returns the rows."""
-    from pipelines.batch import completed, execute
 
     study, scene_path = load_study(path)
     out = out_root / study.name
@@ -123,8 +124,16 @@ def run_study(
             scene = scene_with(scene_path, overrides)
             run = f"{curve}-{key.split('.')[-1]}{value:g}"
             specs.append({"id": run, "params": {"curve": curve, key: value}, "scene": scene.model_dump(mode="json"),
-                          "out": str(out / run), "device": None})  # fmt: skip
-    done = {s["id"]: m for s in specs if resume and (m := completed(Path(s["out"]), s["scene"]))}
+                          "out": str(out / run), "device": None, "resume": mode == "resume",
+                          "digest": scene.digest()})  # fmt: skip
+    with claim_group(out_root, study.name, "study", path, [(s["id"], s["digest"]) for s in specs], mode, str(path)):
+        return _measure_study(path, study, specs, out, key, workers, dask, progress, mode)
+
+
+def _measure_study(path, study, specs, out, key, workers, dask, progress, mode) -> list[dict]:
+    from pipelines.batch import completed, execute
+
+    done = {s["id"]: m for s in specs if mode == "resume" and (m := completed(Path(s["out"]), s["scene"]))}
     todo = [s for s in specs if s["id"] not in done]
     records, interrupted = execute(todo, study.name, workers, dask, progress=progress)
     records.update({run: {"status": "completed", **{k: m[k] for k in ("particles", "steps", "wall_time_s")}}
@@ -139,7 +148,7 @@ def run_study(
         scene = scene_from_dict(spec["scene"], spec["id"])
         frames = read_run_frames(Path(spec["out"]))
         metrics = measure(study, scene, frames)
-        manifest = json.loads((Path(spec["out"]) / "manifest.json").read_text())
+        manifest = read_manifest(Path(spec["out"]))
         row = {
             "run": spec["id"], **spec["params"], "particles": record["particles"], "steps": record["steps"],
             "wall_time_s": record["wall_time_s"], "simulate_time_s": manifest["phase_wall_time_s"]["simulate"],

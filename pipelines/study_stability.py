@@ -17,9 +17,32 @@ import csv
 import math
 from pathlib import Path
 
+from pydantic import BaseModel, ConfigDict, Field
+
 from pipelines.batch import execute
-from warpsph.config import read_yaml, scene_with
+from warpsph.config import NAME_PATTERN
 from warpsph.errors import ConfigError
+from warpsph.paths import Mode, claim_group
+from warpsph.reader import load_model, read_yaml, scene_from_dict, scene_with
+
+
+class Case(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    set: dict[str, object] = {}
+    """Overrides of the base scene."""
+    expected: str = Field(pattern=r"^(completes|rejected|diverges:[a-z_]+)$")
+    """completes | diverges:<criterion> | rejected."""
+
+
+class Suite(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field("stability", pattern=NAME_PATTERN)
+    base: str
+    """The base scene, relative to the suite file."""
+    cases: dict[str, Case] = Field(min_length=1)
+
 
 OUTCOME = {"completed": ("completes", 0), "rejected": ("rejected", 2), "diverged": ("diverges", 3)}
 COLUMNS = ["case", "expected", "outcome", "exit_code", "criterion", "steps", "wall_time_s"]
@@ -39,8 +62,18 @@ def outcome(record: dict) -> dict:
     }
 
 
-def run_cases(base: Path, cases: dict[str, dict], out: Path, label: str, workers: int, dask: bool) -> dict[str, dict]:
-    """Run {case: overrides} of the base scene on the CPU; outcome rows by case."""
+def run_cases(
+    source: Path,
+    base: Path,
+    cases: dict[str, dict],
+    out: Path,
+    label: str,
+    workers: int,
+    dask: bool,
+    mode: Mode = "new",
+) -> dict[str, dict]:
+    """Run {case: overrides} of the base scene on the CPU into ``out`` (claimed whole for the suite
+    file ``source``, in ``mode``: :func:`warpsph.paths.claim_group`); outcome rows by case."""
     specs, rows = [], {}
     for name, changes in cases.items():
         try:
@@ -49,8 +82,10 @@ def run_cases(base: Path, cases: dict[str, dict], out: Path, label: str, workers
             rows[name] = outcome({"status": "rejected", "diagnostic": str(exc)})
             continue
         specs.append({"id": name, "params": {}, "scene": scene.model_dump(mode="json"), "out": str(out / name),
-                      "device": "cpu"})  # fmt: skip
-    records, interrupted = execute(specs, label, workers, dask, progress=False)
+                      "device": "cpu", "resume": mode == "resume"})  # fmt: skip
+    digests = [(spec["id"], scene_from_dict(spec["scene"], spec["id"]).digest()) for spec in specs]
+    with claim_group(out.parent, out.name, "study", source, digests, mode, label):
+        records, interrupted = execute(specs, label, workers, dask, progress=False)
     if interrupted:
         raise KeyboardInterrupt(f"{label}: stopped; the cases that finished are under {out}")
     rows.update({name: outcome(record) for name, record in records.items()})
@@ -65,31 +100,30 @@ def write_csv(path: Path, rows: list[dict], columns: list[str]) -> None:
         writer.writerows(rows)
 
 
-def run_suite(suite_path: Path, out_root: Path, workers: int = 2, dask: bool = False) -> list[dict]:
-    suite = read_yaml(suite_path)
-    base = suite_path.parent / suite["base"]
-    out = out_root / suite.get("name", "stability")
-    for name, case in suite["cases"].items():
-        if "expected" not in case:
-            raise ConfigError(
-                f"{suite_path}: cases.{name}: expected: missing (completes | diverges:<criterion> | rejected)"
-            )
-    cases = {name: case.get("set", {}) for name, case in suite["cases"].items()}
-    results = run_cases(base, cases, out, str(suite_path), workers, dask)
-    rows = [{"case": name, "expected": suite["cases"][name]["expected"], **row} for name, row in results.items()]
+def run_suite(suite_path: Path, out_root: Path, workers: int = 2, dask: bool = False, mode: Mode = "new") -> list[dict]:
+    suite = load_model(Suite, suite_path)
+    base = suite_path.parent / suite.base
+    cases = {name: case.set for name, case in suite.cases.items()}
+    results = run_cases(suite_path, base, cases, out_root / suite.name, str(suite_path), workers, dask, mode)
+    rows = [{"case": name, "expected": suite.cases[name].expected, **row} for name, row in results.items()]
     for row in rows:
         print(f"{row['case']}: expected {row['expected']}, got {row['outcome']} ({row['wall_time_s']} s)", flush=True)
-    write_csv(out / "stability.csv", rows, COLUMNS)
+    write_csv(out_root / suite.name / "stability.csv", rows, COLUMNS)
     return rows
 
 
 def run_map(
-    suite_path: Path, out_root: Path, speeds: list[float], factors: list[float], workers: int = 2, dask: bool = False
+    suite_path: Path,
+    out_root: Path,
+    speeds: list[float],
+    factors: list[float],
+    workers: int = 2,
+    dask: bool = False,
+    mode: Mode = "new",
 ) -> list[dict]:
     """Stable or diverged over sound speed × (fixed Δt / CFL limit) for WCSPH, and over (fixed Δt /
     its flow CFL limit λ Δx / √(2 g H), H the column's height) for DFSPH, which has no sound speed."""
-    suite = read_yaml(suite_path)
-    base = suite_path.parent / suite["base"]
+    base = suite_path.parent / load_model(Suite, suite_path).base
     raw = read_yaml(base)
     spacing = float(raw["particles"]["spacing"])
     column = raw["fluid_blocks"][0]
@@ -106,7 +140,7 @@ def run_map(
         for name, cell in grid.items()
     }  # fmt: skip
     out = out_root / "stability_map"
-    results = run_cases(base, cases, out, f"{suite_path} map", workers, dask)
+    results = run_cases(suite_path, base, cases, out, f"{suite_path} map", workers, dask, mode)
     rows = [{**cell, **results[name]} for name, cell in grid.items()]
     columns = ["solver", "speed_of_sound", "dt_factor", "dt", "outcome", "criterion", "steps"]
     write_csv(out / "stability_map.csv", rows, columns)

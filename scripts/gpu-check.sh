@@ -4,7 +4,7 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 python - <<'PY'
 import time, numpy as np, warp as wp
-from warpsph.config import load_scene
+from warpsph.reader import load_scene
 from warpsph.run import build_solver
 for device in ("cuda:0",):
     for extra in ([], ["periodic=[z]"]):

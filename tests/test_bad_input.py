@@ -24,7 +24,7 @@ CASES = {
         ["emitters=[{position: [0.1, 0.1, 0.007], flow_rate: 1.0e6, speed: 1.0, end_time: 1000.0}]"],
         "emitters.0: flow_rate",
     ),
-    "frames-beyond-disk": (SCENE.encode(), ["time.fps=1.0e9"], "time.fps: 1e+09"),
+    "frames-beyond-disk": (SCENE.encode(), ["time.fps=1.0e5", "time.end_time=10"], "time.fps: 100000"),
     "frames-shorter-than-the-step": (SCENE.encode(), ["time.dt=1.0e-3", "time.fps=5000"], "time.fps: 5000"),
     "output-outside-root": (SCENE.replace("output:\n", "output:\n  directory: ../../../../tmp/x\n").encode(), [],
                             "output.directory: '../../../../tmp/x' leaves the output root"),
@@ -49,12 +49,12 @@ def test_bad_input_is_one_line_exit_2_nothing_started_nothing_written(case, tmp_
 
 
 def test_low_disk_ok_turns_the_disk_refusal_into_a_warning(tmp_path, monkeypatch):
-    from warpsph.config import load_scene
     from warpsph.preflight import check_disk
+    from warpsph.reader import load_scene
 
-    scene = load_scene(ROOT / "configs" / "dam_break.yaml", ["time.fps=1.0e9"])
+    scene = load_scene(ROOT / "configs" / "dam_break.yaml", ["time.fps=1.0e5", "time.end_time=10"])
     line = check_disk(scene, tmp_path / "run", 5000, warn_only=True)
-    assert line.startswith("time.fps: 1e+09")
+    assert line.startswith("time.fps: 100000")
     assert check_disk(load_scene(ROOT / "configs" / "dam_break.yaml"), tmp_path / "run", 5000) is None
 
 
@@ -62,9 +62,9 @@ def test_a_gpu_run_is_refused_when_the_host_cannot_sample_its_particles():
     """On a GPU the host still samples the particles (float64 positions and the container test):
     a device with room but a host without it is one line naming the spacing, and on the host; on
     the CPU device both shares come out of the one memory."""
-    from warpsph.config import load_scene
     from warpsph.errors import ConfigError
     from warpsph.preflight import HOST_BYTES, check_memory, estimate
+    from warpsph.reader import load_scene
 
     scene = load_scene(ROOT / "configs" / "dam_break.yaml", ["particles.spacing=0.001"])
     est = estimate(scene)

@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from warpsph.config import load_scene
 from warpsph.io.export import read_run_frames
+from warpsph.reader import load_scene
 from warpsph.run import run_scene
 
 CONFIG = Path(__file__).parents[1] / "configs" / "dam_break.yaml"

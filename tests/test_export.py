@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from warpsph.cli import main
-from warpsph.config import load_scene
 from warpsph.errors import OutputError
 from warpsph.io.export import export_run, read_run_frames
+from warpsph.reader import load_scene
 from warpsph.run import run_scene
 
 ROOT = Path(__file__).parents[1]
@@ -158,7 +158,7 @@ def test_unwritable_output_directory_is_exit_2(tmp_path, capsys):
     target.write_text("a file where the run directory should go")
     code = main(["run", str(CONFIG), "--out", str(target / "run"), "--end-time", "0.01"])
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "cannot write the output directory" in err[0]
+    assert code == 2 and len(err) == 1 and "cannot write into" in err[0]
 
 
 def test_disk_full_while_writing_is_exit_2(tmp_path, monkeypatch, capsys):
@@ -219,7 +219,7 @@ def test_files_get_the_mode_a_plain_open_would_give(tmp_path):
 
 
 def test_a_run_that_starts_with_no_particles_writes_every_format(tmp_path):
-    from warpsph.config import scene_from_dict
+    from warpsph.reader import scene_from_dict
 
     scene = scene_from_dict(
         {

@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from warpsph.config import load_scene, scene_from_dict
 from warpsph.errors import ConfigError
+from warpsph.reader import load_scene, scene_from_dict
 from warpsph.run import build_solver
 
 ROOT = Path(__file__).parents[1]

@@ -5,9 +5,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from warpsph.config import load_scene
 from warpsph.forces.pressure import hydrostatic_density
 from warpsph.io.export import read_run_frames
+from warpsph.reader import load_scene
 from warpsph.run import run_scene
 
 CONFIG = Path(__file__).parents[1] / "configs" / "hydrostatic.yaml"

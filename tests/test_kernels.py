@@ -5,7 +5,6 @@ import math
 import numpy as np
 import warp as wp
 
-from warpsph.config import scene_from_dict
 from warpsph.forces.artificial_viscosity_monaghan1992 import artificial_viscosity_acceleration
 from warpsph.kernels import (
     cohesion_spline,
@@ -15,6 +14,7 @@ from warpsph.kernels import (
     spiky_gradient,
     viscosity_laplacian,
 )
+from warpsph.reader import scene_from_dict
 from warpsph.run import build_solver
 
 H = 0.02  # support radius (m)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import warp as wp
 
-from warpsph.config import scene_from_dict
 from warpsph.core import neighbors
 from warpsph.core.accelerations import acceleration_kernel, normals_kernel
+from warpsph.reader import scene_from_dict
 from warpsph.run import build_solver
 from warpsph.schemes.wcsph import density_kernel
 from warpsph.timestep import MAX_ACCEL2

@@ -5,7 +5,6 @@ from pathlib import Path
 
 import numpy as np
 
-from warpsph.config import load_scene
 from warpsph.metrics import (
     asphericity,
     dam_break_front,
@@ -15,6 +14,7 @@ from warpsph.metrics import (
     release_offset,
     residual_height,
 )
+from warpsph.reader import load_scene
 from warpsph.reference import MARTIN_MOYCE_FRONT, MARTIN_MOYCE_HEIGHT
 
 ROOT = Path(__file__).parents[1]

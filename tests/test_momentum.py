@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from warpsph.config import scene_from_dict
 from warpsph.core.driver import Simulation
+from warpsph.reader import scene_from_dict
 
 
 def cloud_scene(**physics):

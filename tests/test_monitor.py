@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from warpsph.cli import main
-from warpsph.config import scene_from_dict
 from warpsph.errors import SimulationDiverged
 from warpsph.io.export import read_run_frames
 from warpsph.monitor import HealthMonitor
+from warpsph.reader import scene_from_dict
 from warpsph.run import build_solver
 
 
@@ -143,7 +143,10 @@ def stress_args(tmp_path, *sets):
     ("sets", "expected"),
     [
         (["fluid_blocks.0.min=[0.5, 0.0, 0.0]", "fluid_blocks.0.max=[0.55, 0.05, 0.017]"], "outside the container"),
-        (["fluid_blocks=[{min: [0.1, 0.05, 0.0], max: [0.1, 0.05, 0.0]}]"], "no block holds a particle"),
+        (
+            ["fluid_blocks=[{min: [0.1, 0.05, 0.0], max: [0.1, 0.05, 0.0]}]"],
+            "fluid_blocks.0: from [0.1, 0.05, 0.0] to [0.1, 0.05, 0.0] m holds no particle",
+        ),
         (["container.max=[0.4, 0.17145, 0.005]"], "narrower than the support radius"),
     ],
     ids=["outside-container", "empty-block", "container-below-h"],

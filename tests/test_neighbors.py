@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import warp as wp
 
-from warpsph.config import load_scene, scene_from_dict
 from warpsph.core import cells, neighbors
 from warpsph.core.driver import Simulation
 from warpsph.errors import ConfigError
 from warpsph.kernels import lattice_gradient_moment, lattice_spiky_sum
+from warpsph.reader import load_scene, scene_from_dict
 from warpsph.run import build_solver
 
 DX = 0.01

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from warpsph.cli import main
-from warpsph.config import scene_from_dict
+from warpsph.reader import scene_from_dict
 from warpsph.run import run_scene
 
 ROOT = Path(__file__).parents[1]
@@ -85,12 +85,23 @@ def test_mp4_reads_back_with_frames_size_and_fps(rendered):
     assert meta["fps"] == pytest.approx(300) and meta["codec"] == "h264"
 
 
-def test_render_command_with_size_frames_and_scalar_colour(rendered):
-    assert main(["render", str(rendered), "--size", "200x120", "--frames", "1:3", "--color", "speed", "--quiet"]) == 0
-    pngs = sorted((rendered / "png").glob("frame_*.png"))
-    assert iio.imread(pngs[1]).shape == (120, 200, 3) and iio.imread(pngs[0]).shape == (240, 320, 3)
-    reader = iio2.get_reader(rendered / "movie.mp4", format="FFMPEG")
+def test_render_command_with_size_frames_and_scalar_colour(rendered, tmp_path):
+    """A part of the run goes to a folder of its own; the run's own pictures stay as they were."""
+    movie = (rendered / "movie.mp4").read_bytes()
+    part = ["render", str(rendered), "--size", "200x120", "--frames", "1:3", "--color", "speed", "--quiet"]
+    assert main(part) == 2  # not into the run's png/ and movie.mp4
+    assert main([*part, "--out", str(tmp_path / "part")]) == 0
+    pngs = sorted((tmp_path / "part" / "png").glob("frame_*.png"))
+    assert [p.name for p in pngs] == ["frame_00001.png", "frame_00002.png"]
+    assert iio.imread(pngs[0]).shape == (120, 200, 3)
+    assert iio.imread(rendered / "png" / "frame_00001.png").shape == (240, 320, 3)
+    reader = iio2.get_reader(tmp_path / "part" / "movie.mp4", format="FFMPEG")
     assert sum(1 for _ in reader) == 2
+    assert (rendered / "movie.mp4").read_bytes() == movie
+    assert main([*part, "--out", str(tmp_path / "part")]) == 2  # an earlier render there, without --overwrite
+    assert main([*part, "--out", str(tmp_path / "part"), "--overwrite", "--frames", "0:1"]) == 0
+    assert [p.name for p in sorted((tmp_path / "part" / "png").glob("*.png"))] == ["frame_00000.png"]
+    assert main(["render", str(rendered), "--frames", "7:9", "--out", str(tmp_path / "none")]) == 2  # empty
 
 
 def test_missing_opengl_backend_is_one_line_and_exit_2(rendered):

@@ -10,10 +10,11 @@ import pytest
 import warp as wp
 
 from warpsph.cli import main
-from warpsph.config import BoxContainer, CylinderContainer, Emitter, load_scene, scene_from_dict
+from warpsph.config import BoxContainer, CylinderContainer, Emitter
 from warpsph.core.boundaries import keep_inside_function
 from warpsph.core.emitters import EmitterSchedule
 from warpsph.io.export import read_run_frames
+from warpsph.reader import load_scene, scene_from_dict
 from warpsph.run import build_solver, run_scene
 from warpsph.shapes import BOX, REVOLUTION, ContainerGeometry, Shape
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from pipelines.study_stability import run_suite
-from warpsph.config import load_scene
 from warpsph.io.export import read_run_frames, stored_formats
+from warpsph.reader import load_scene
 from warpsph.run import build_solver
 
 ROOT = Path(__file__).parents[1]

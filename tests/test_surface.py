@@ -12,9 +12,10 @@ import pytest
 
 from warpsph.cli import main
 from warpsph.color import color_scale
-from warpsph.config import Surface, scene_from_dict
+from warpsph.config import Surface
 from warpsph.errors import ConfigError
 from warpsph.geometry import box_lattice
+from warpsph.reader import scene_from_dict
 from warpsph.run import run_scene
 from warpsph.surface import reconstruct
 
@@ -212,8 +213,8 @@ def test_auto_colour_scale_is_the_free_fall_speed_of_the_drop():
 @pytest.mark.parametrize(
     "key, value, says",
     [
-        ("iso_level", 1.5, "output.surface.iso_level: Input should be less than 1"),
-        ("cell_size", 0.0, "output.surface.cell_size: Input should be greater than 0.05"),
+        ("iso_level", 1.5, "output.surface.iso_level: 1.5 is out of range: it must be < 1"),
+        ("cell_size", 0.0, "output.surface.cell_size: 0 is out of range: it must be > 0.05"),
         ("smoothing", 3, "output.surface.smoothing: unknown key"),
     ],
 )
@@ -225,10 +226,11 @@ def test_bad_surface_settings_are_one_line(key, value, says):
     assert "\n" not in str(error.value)
 
 
-def test_render_command_draws_a_stored_run_as_a_surface_in_a_scalar_colour(run):
+def test_render_command_draws_a_stored_run_as_a_surface_in_a_scalar_colour(run, tmp_path):
     before = iio.imread(run / "png" / "frame_00002.png")
-    assert main(["render", str(run), "--style", "surface", "--color", "speed", "--frames", "2:3", "--quiet"]) == 0
-    after = iio.imread(run / "png" / "frame_00002.png")
+    out = ["--out", str(tmp_path / "speed")]
+    assert main(["render", str(run), "--style", "surface", "--color", "speed", "--frames", "2:3", "--quiet", *out]) == 0
+    after = iio.imread(tmp_path / "speed" / "png" / "frame_00002.png")
     assert after.shape == before.shape and not np.array_equal(after, before)  # viridis, not cyan
     hsv = np.array([colorsys.rgb_to_hsv(*p) for p in after.reshape(-1, 3).astype(float) / 255])
     assert np.mean(np.abs(hsv[hsv[:, 1] > 0.5][:, 0] - 0.5) < 0.03) < 0.9  # the cyan frame has > 0.95

@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
-from warpsph.config import scene_from_dict
 from warpsph.core.accelerations import acceleration_kernel
 from warpsph.core.driver import Simulation
+from warpsph.reader import scene_from_dict
 
 MUELLER_VISCOSITY = re.compile(r"(?<![A-Za-z_])viscosity_acceleration")
 

@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from warpsph.config import scene_from_dict
 from warpsph.core.driver import Simulation
 from warpsph.core.terms import BLOCK
+from warpsph.reader import scene_from_dict
 from warpsph.timestep import MAX_ACCEL2, MAX_SPEED2
 
 

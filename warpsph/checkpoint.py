@@ -4,8 +4,9 @@ continues it (after a kill, or to extend it with a later ``--end-time``).
 ``checkpoints/checkpoint_NNNNN.npz`` (NNNNN the frame) holds the active particles' carried fields
 (x, v, ρ, ids and the scheme's scalars), the clock, the time step's maxima, the emitters' next layer
 times, the scheme's solve counters, the monitor's baselines and the frames written so far; not the
-neighbour lists or the cell order, which the next substep rebuilds (a run rebuilds there too when
-it writes a checkpoint, so on the CPU a resumed run repeats the uninterrupted one bit for bit).
+neighbour lists or the cell order, which the next substep rebuilds (every run rebuilds them at
+every frame's start, so on the CPU a resumed run repeats the uninterrupted one bit for bit, and a
+run with checkpoints the same run without them).
 Gates need nothing: their position is a function of the clock. The file is written atomically
 (a kill during the write leaves the previous checkpoints as they were); its last 64 bytes are the
 SHA-256 of the rest. A truncated or altered file, one written by another checkpoint version or for
@@ -17,6 +18,8 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import re
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -68,7 +71,7 @@ def write_checkpoint(path: Path, data: bytes, keep: int) -> None:
     """Write a checkpoint atomically, then remove all but the newest ``keep``."""
     path.parent.mkdir(exist_ok=True)
     atomic_write_bytes(path, data)
-    for old in sorted(path.parent.glob("checkpoint_*.npz"))[:-keep]:
+    for old in _files(path.parent.parent)[:-keep]:
         old.unlink()
 
 
@@ -79,24 +82,40 @@ def load(path: Path, scene: Scene) -> dict:
     if len(data) <= DIGEST or hashlib.sha256(body).hexdigest().encode() != digest:
         raise ConfigError(f"{path}: checkpoint is truncated or corrupted (checksum mismatch); delete it to resume "
                           "from the one before")  # fmt: skip
-    with np.load(io.BytesIO(body)) as npz:
-        content = {k: npz[k] for k in npz.files}
-    meta = json.loads(content.pop("meta").tobytes())
+    try:
+        with np.load(io.BytesIO(body), allow_pickle=False) as npz:
+            content = {k: npz[k] for k in npz.files}
+        meta = json.loads(content.pop("meta").tobytes())
+        if not isinstance(meta, dict):
+            raise ValueError("its record is not a mapping")
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise ConfigError(f"{path}: checkpoint is damaged ({exc}); delete it to resume from the one before") from None
     if meta.get("version") != VERSION:
         raise ConfigError(f"{path}: checkpoint version {meta.get('version')} is not this warpsph's ({VERSION}); "
                           "rerun the scene from the start")  # fmt: skip
-    if meta["scene"] != scene_key(scene):
-        raise ConfigError(f"{path}: checkpoint of another scene (digest {meta['scene'][:12]}…); resume it with "
-                          "the scene.resolved.yaml it was written with (only time.end_time may change)")  # fmt: skip
+    if meta.get("scene") != scene_key(scene):
+        raise ConfigError(f"{path}: checkpoint of another scene (digest {str(meta.get('scene'))[:12]}…); "
+                          "resume it with its own scene.resolved.yaml (only time.end_time may change)")  # fmt: skip
     return {"meta": meta, **content}
+
+
+def _files(run_dir: Path) -> list[Path]:
+    """The run's checkpoint files, oldest first (names of another form are not checkpoints)."""
+    return sorted(p for p in (run_dir / FOLDER).glob("checkpoint_*.npz") if re.fullmatch(r"checkpoint_\d{5,}", p.stem))
+
+
+def newest_frame(run_dir: Path) -> int | None:
+    """The frame of the newest checkpoint file in ``run_dir`` (None without one)."""
+    files = _files(run_dir)
+    return int(files[-1].stem.rpartition("_")[2]) if files else None
 
 
 def latest(run_dir: Path, scene: Scene) -> dict:
     """The newest checkpoint of ``run_dir``."""
-    paths = sorted((run_dir / FOLDER).glob("checkpoint_*.npz"))
-    if not paths:
+    files = _files(run_dir)
+    if not files:
         raise ConfigError(f"{run_dir}: no checkpoint to resume from; set output.checkpoint in the scene and rerun")
-    return load(paths[-1], scene)
+    return load(files[-1], scene)
 
 
 def restore(sim, monitor, checkpoint: dict) -> dict:

@@ -1,48 +1,83 @@
 """Command line: ``warpsph run | validate | export | render | schema``.
 
-Bad input ends with one line on stderr and exit code 2; a diverged run with exit code 3.
+Bad input (a usage error included) ends with one line on stderr and exit code 2; a diverged run
+with exit code 3; Ctrl-C with one line saying what was interrupted and how to go on, exit code 130.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
-from warpsph.config import Scene, load_scene, scene_schema
+import warpsph
+from warpsph.atomic import atomic_write_json
+from warpsph.config import Scene, scene_schema
 from warpsph.errors import ConfigError, SimulationDiverged
+from warpsph.paths import Mode, claim, resolve
+from warpsph.reader import RESOLVED_SCENE, load_scene
 
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports Ctrl-C
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse, with a usage error as one line (``error: warpsph run: …``) and exit code 2."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"error: {self.prog}: {message}; see {self.prog} --help\n")
+
+
+def finite(text: str) -> float:
+    """A command-line number: finite, as every number of a scene is."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
 def _scene(args: argparse.Namespace) -> Scene:
     overrides = list(args.set or [])
     if getattr(args, "end_time", None) is not None:
-        overrides.append(f"time.end_time={args.end_time}")
+        overrides.append(f"time.end_time={args.end_time!r}")
     if getattr(args, "device", None) is not None:
-        overrides.append(f"device={args.device}")
+        overrides.append(f"device={json.dumps(args.device)}")
     return load_scene(args.config, overrides)
 
 
 def run_dir(scene: Scene, out: str | None) -> Path:
-    """``--out DIR`` if given, else ``<output.directory>/<scene name>``."""
-    return Path(out) if out else Path(scene.output.directory) / scene.name
+    """``--out DIR`` if given, else ``<output.directory>/<scene name>`` (:func:`warpsph.paths.resolve`)."""
+    if out:
+        return resolve(Path(out), None, "--out")
+    return resolve(Path(scene.output.directory), scene.name, "name")
+
+
+def mode_of(args: argparse.Namespace) -> Mode:
+    return "resume" if args.resume else "overwrite" if args.overwrite else "new"
+
+
+def _run_scene_and_folder(args: argparse.Namespace) -> tuple[Scene, Path]:
+    if args.resume:  # the run's own resolved scene; only its end time may change
+        out = resolve(Path(args.out or args.config), None, "--out" if args.out else "run folder")
+        args.config = str(out / RESOLVED_SCENE)
+        if not Path(args.config).is_file():
+            raise ConfigError(f"--resume: {out} holds no run to resume ({RESOLVED_SCENE} missing); run the scene first")
+        return _scene(args), out
+    scene = _scene(args)
+    return scene, run_dir(scene, args.out)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from warpsph.run import run_scene
 
-    if args.resume:  # the run's own resolved scene; only its end time may change
-        out = Path(args.out or args.config)
-        args.config = str(out / "scene.resolved.yaml")
-        scene = _scene(args)
-    else:
-        scene = _scene(args)
-        out = run_dir(scene, args.out)
-    manifest = run_scene(scene, out, progress=not args.quiet, low_disk_ok=args.low_disk_ok, resume=args.resume)
+    scene, out = _run_scene_and_folder(args)
+    manifest = run_scene(scene, out, progress=not args.quiet, low_disk_ok=args.low_disk_ok, mode=mode_of(args))
     print(
         f"{manifest['status']}: {manifest['particles']} particles, {manifest['steps']} steps, "
         f"{manifest['simulated_time_s']:.4g} s simulated in {manifest['wall_time_s']:.1f} s on "
@@ -52,8 +87,16 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    scene = _scene(args)
-    print(f"{args.config}: valid scene {scene.name!r}")
+    """The preflight of ``run`` with the same arguments: every check before its first step."""
+    from warpsph.device import init_warp
+    from warpsph.preflight import preflight
+
+    init_warp()
+    scene, out = _run_scene_and_folder(args)
+    plan = preflight(scene, out, None, mode_of(args), args.low_disk_ok)
+    for line in plan.warnings:
+        print(f"warning: {line}", file=sys.stderr)
+    print(f"{args.config}: valid scene {scene.name!r}: {plan.summary()}; on {plan.device} → {out}")
     return 0
 
 
@@ -62,9 +105,11 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     if args.to is None and not args.surface:
         raise ConfigError("export: give --to usd|vtu, --surface, or both")
-    count = export_run(Path(args.run_dir), args.to, args.surface)
+    run = resolve(Path(args.run_dir), None, "export")
+    with claim(run, "resume", "export"):
+        count = export_run(run, args.to, args.surface)
     what = " with surfaces" if args.surface else ""
-    print(f"exported {count} frames of {args.run_dir}{what} as {args.to or 'its usd/vtu formats'}")
+    print(f"exported {count} frames of {run}{what} as {args.to or 'its usd/vtu formats'}")
     return 0
 
 
@@ -83,26 +128,38 @@ def parse_frames(text: str) -> slice:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from pydantic import ValidationError
-
+    """The whole run into its own ``png/`` and ``movie.mp4``; a part of it (``--frames``) or any
+    render elsewhere into ``--out``, a folder of its own."""
     from warpsph.config import Render
-    from warpsph.io.export import run_frames, run_scene_file
+    from warpsph.io.export import run_frames
+    from warpsph.reader import run_scene_file, validate
     from warpsph.render import render_frames
 
-    run_dir = Path(args.run_dir)
-    scene = run_scene_file(run_dir)
-    options = (scene.output.render or Render()).model_dump()
+    run = resolve(Path(args.run_dir), None, "render")
+    scene = run_scene_file(run)
+    options = (scene.output.render or Render()).model_dump(mode="json")
     given = (("size", args.size), ("fps", args.fps), ("color", args.color), ("style", args.style))
     options.update({k: v for k, v in given if v})
-    try:
-        options = Render.model_validate(options)
-    except ValidationError as exc:
-        raise ConfigError(f"render: {exc.errors()[0]['loc'][0]}: {exc.errors()[0]['msg']}") from None
-    frames = list(enumerate(run_frames(run_dir)))[args.frames or slice(None)]
-    result = render_frames(run_dir, scene, frames, options, progress=not args.quiet)
-    print(
-        f"rendered {result['png']} frames to {run_dir / 'png'}" + (f" and {result['mp4']}" if "mp4" in result else "")
-    )
+    options = validate(Render, options, "render")
+    loaders = run_frames(run)
+    frames = list(enumerate(loaders))[args.frames or slice(None)]
+    if not frames:
+        raise ConfigError(f"render --frames: none of the {len(loaders)} frames is in the range; give A:B within it")
+    if args.out is None and len(frames) != len(loaders):
+        raise ConfigError(
+            f"render --frames: {len(frames)} of {len(loaders)} frames; the run's png/ and movie.mp4 are for the "
+            "whole run, so pass --out DIR for a part"
+        )
+    target = run if args.out is None else resolve(Path(args.out), None, "--out")
+    if target == run:
+        held = claim(run, "resume", "render")
+    else:
+        held = claim(target, "overwrite" if args.overwrite else "new", "render --out")
+    with held:
+        if target != run:  # what marks the folder as a render's, so that --overwrite may replace it
+            atomic_write_json(target / "render.json", {"run": str(run), "frames": [k for k, _ in frames]})
+        result = render_frames(target, scene, frames, options, progress=not args.quiet)
+    print(f"rendered {result['png']} frames to {target / 'png'}" + (f" and {result['mp4']}" if "mp4" in result else ""))
     return 0
 
 
@@ -112,31 +169,34 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    top = argparse.ArgumentParser(prog="warpsph", description="SPH fluids as NVIDIA Warp kernels.")
+    top = Parser(prog="warpsph", description="SPH fluids as NVIDIA Warp kernels.")
+    top.add_argument("--version", action="version", version=f"warpsph {warpsph.__version__}")
     sub = top.add_subparsers(dest="command", required=True)
 
-    def scene_args(p: argparse.ArgumentParser) -> None:
-        p.add_argument("config", help="scene YAML file")
+    def run_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("config", help="scene YAML file (with --resume: a run folder)")
         p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scene key, e.g. time.cfl=0.3")
+        p.add_argument("--end-time", type=finite, help="simulated seconds (overrides time.end_time)")
+        p.add_argument("--device", help="auto, cpu or cuda:N (overrides device)")
+        p.add_argument("--out", help="run folder (default: <output.directory>/<name>)")
+        again = p.add_mutually_exclusive_group()
+        again.add_argument("--overwrite", action="store_true", help="replace the run the folder holds, whole")
+        again.add_argument(
+            "--resume",
+            action="store_true",
+            help="continue the run in --out (or CONFIG, a run folder) from its newest checkpoint; --end-time extends",
+        )
+        p.add_argument(
+            "--low-disk-ok", action="store_true", help="warn instead of refusing when the outputs may not fit the disk"
+        )
 
     run = sub.add_parser("run", help="simulate a scene and write its frames")
-    scene_args(run)
-    run.add_argument(
-        "--resume",
-        action="store_true",
-        help="continue the run in --out (or CONFIG, a run directory) from its newest checkpoint; --end-time extends it",
-    )
-    run.add_argument("--end-time", type=float, help="simulated seconds (overrides time.end_time)")
-    run.add_argument("--device", help="cpu or cuda:N (overrides device)")
-    run.add_argument("--out", help="run directory (default: <output.directory>/<name>)")
-    run.add_argument(
-        "--low-disk-ok", action="store_true", help="warn instead of refusing when the outputs may not fit the disk"
-    )
+    run_args(run)
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
 
-    validate = sub.add_parser("validate", help="check a scene file")
-    scene_args(validate)
+    validate = sub.add_parser("validate", help="the preflight of run: every check it makes before its first step")
+    run_args(validate)
     validate.set_defaults(func=cmd_validate)
 
     export = sub.add_parser("export", help="write a finished run's stored frames as USD or VTU, or add surfaces")
@@ -150,8 +210,10 @@ def parser() -> argparse.ArgumentParser:
     render = sub.add_parser("render", help="render a finished run to PNG frames and an MP4, off-screen")
     render.add_argument("run_dir", help="folder a run wrote")
     render.add_argument("--size", type=parse_size, help="WIDTHxHEIGHT in pixels (default 1280x720)")
-    render.add_argument("--fps", type=float, help="movie frame rate (default the run's fps)")
-    render.add_argument("--frames", type=parse_frames, help="A:B, frame indices to render (B excluded)")
+    render.add_argument("--fps", type=finite, help="movie frame rate (default the run's fps)")
+    render.add_argument("--frames", type=parse_frames, help="A:B, frame indices to render (B excluded; needs --out)")
+    render.add_argument("--out", help="folder for the pictures (default: the run's png/ and movie.mp4, whole run only)")
+    render.add_argument("--overwrite", action="store_true", help="replace an earlier render in --out")
     render.add_argument("--color", choices=("velocity", "position", "speed", "density", "pressure"))
     render.add_argument("--style", choices=("particles", "surface"), help="spheres, or the reconstructed surface")
     render.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -168,7 +230,10 @@ def main(argv: list[str] | None = None) -> int:
 
 def run(top: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     """Parse and dispatch; bad input → one line on stderr and exit 2, divergence → exit 3."""
-    args = top.parse_args(argv)
+    try:
+        args = top.parse_args(argv)
+    except SystemExit as exc:  # --help, --version (0) and usage errors (2, one line already printed)
+        return int(exc.code or 0)
     try:
         if args.command in ("run", "render", "export", "study", "batch"):
             from warpsph.device import init_warp
@@ -182,7 +247,7 @@ def run(top: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
         print(f"diverged: {exc.criterion}: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
     except KeyboardInterrupt as exc:
-        print(f"interrupted: {exc or 'every finished frame is kept'}", file=sys.stderr)
+        print(f"interrupted: {exc or 'before the first frame was written'}", file=sys.stderr)
         return EXIT_INTERRUPTED
 
 

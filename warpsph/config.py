@@ -1,6 +1,7 @@
-"""The scene file: pydantic models of the YAML, in SI units, with unknown keys rejected.
+"""The scene file: pydantic models of the YAML, in SI units, with unknown keys rejected and every
+number bounded to the range its physics allows (a floor where float32 would round it to nothing).
 
-A scene is read with :func:`load_scene` (``yaml.safe_load`` then validation); ``--set a.b=c``
+Scenes are read by :mod:`warpsph.reader` (bounded YAML, strict types, finite numbers); ``--set a.b=c``
 overrides are applied to the raw mapping first, so they are validated like the file itself.
 """
 
@@ -10,15 +11,19 @@ import hashlib
 import json
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
-from warpsph.errors import ConfigError
-
-Vec3 = tuple[float, float, float]
-PositiveFloat = Annotated[float, Field(gt=0.0)]
+# Bounds of every number: far beyond any scene's physics, well inside float32 (and its squares)
+COORDINATE = 1.0e6  # m, m/s or m/s² per component
+Coordinate = Annotated[float, Field(ge=-COORDINATE, le=COORDINATE)]
+Vec3 = tuple[Coordinate, Coordinate, Coordinate]
+Length = Annotated[float, Field(ge=1.0e-6, le=COORDINATE)]  # m: a micrometre floor
+Duration = Annotated[float, Field(ge=0.0, le=1.0e6)]  # s
+Count = Annotated[int, Field(ge=1, le=1_000_000)]
+NAME_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}$"
+"""A run's, sweep's or study's name: its folder's name, so no separator and not '.' or '..'."""
 
 
 class _Model(BaseModel):
@@ -57,7 +62,7 @@ class Gate(_Model):
     min: Vec3
     max: Vec3
     velocity: Vec3
-    start_time: Annotated[float, Field(ge=0.0)] = 0.0
+    start_time: Duration = 0.0
 
     @model_validator(mode="after")
     def _ordered(self) -> Gate:
@@ -72,7 +77,7 @@ class Placement(_Model):
     position: Vec3 = (0.0, 0.0, 0.0)
     rotation_deg: Vec3 = (0.0, 0.0, 0.0)
     """Rotations about the world x, then y, then z axis (degrees); e.g. [0, 0, 12] tilts by 12°."""
-    scale: PositiveFloat = 1.0
+    scale: Annotated[float, Field(ge=1.0e-6, le=1.0e6)] = 1.0
     open_top: bool = False
     """No wall across the top (local +y) of the shape: an open tank or a bottle's mouth."""
 
@@ -95,34 +100,34 @@ class CylinderContainer(Placement):
     """Upright cylinder, axis local y, base at y = 0."""
 
     type: Literal["cylinder"]
-    radius: PositiveFloat
-    height: PositiveFloat
+    radius: Length
+    height: Length
 
 
 class CapsuleContainer(Placement):
     """Cylinder of the given straight height with hemispherical ends, lowest point at y = 0."""
 
     type: Literal["capsule"]
-    radius: PositiveFloat
-    height: PositiveFloat
+    radius: Length
+    height: Length
 
 
 class SphereContainer(Placement):
     """Sphere with its lowest point at y = 0."""
 
     type: Literal["sphere"]
-    radius: PositiveFloat
+    radius: Length
 
 
 class BottleContainer(Placement):
     """Body (cylinder), shoulder (cone), neck (cylinder) and an open mouth, bottom at y = 0."""
 
     type: Literal["bottle"]
-    body_radius: PositiveFloat
-    body_height: PositiveFloat
-    shoulder_height: PositiveFloat
-    neck_radius: PositiveFloat
-    neck_height: PositiveFloat
+    body_radius: Length
+    body_height: Length
+    shoulder_height: Length
+    neck_radius: Length
+    neck_height: Length
     open_top: bool = True
 
     @model_validator(mode="after")
@@ -168,12 +173,12 @@ class Emitter(_Model):
     position: Vec3
     """Centre of the nozzle opening (m)."""
     direction: Vec3 = (0.0, -1.0, 0.0)
-    flow_rate: PositiveFloat
+    flow_rate: Annotated[float, Field(ge=1.0e-15, le=1.0e6)]
     """Q (m³/s)."""
-    speed: PositiveFloat
+    speed: Annotated[float, Field(ge=1.0e-6, le=COORDINATE)]
     """Exit speed (m/s)."""
-    start_time: Annotated[float, Field(ge=0.0)] = 0.0
-    end_time: PositiveFloat
+    start_time: Duration = 0.0
+    end_time: Annotated[float, Field(gt=0.0, le=1.0e6)]
 
     @model_validator(mode="after")
     def _window(self) -> Emitter:
@@ -188,24 +193,24 @@ class TaitEOS(_Model):
     """Tait equation p = B((ρ/ρ0)^γ − 1), B = ρ0 c²/γ (Becker & Teschner 2007, eq. 6)."""
 
     type: Literal["tait"] = "tait"
-    speed_of_sound: PositiveFloat = 20.0
+    speed_of_sound: Annotated[float, Field(ge=1.0e-3, le=1.0e5)] = 20.0
     """c (m/s); take about 10× the largest expected flow speed (density error ~ (v/c)² ≈ 1 %)."""
-    gamma: PositiveFloat = 7.0
+    gamma: Annotated[float, Field(ge=1.0, le=20.0)] = 7.0
 
 
 class LinearEOS(_Model):
     """Müller et al. 2003 eq. 12: p = k(ρ − ρ0), k in Pa·m³/kg (= m²/s², a squared sound speed)."""
 
     type: Literal["linear"] = "linear"
-    stiffness: PositiveFloat = 400.0
+    stiffness: Annotated[float, Field(ge=1.0e-6, le=1.0e12)] = 400.0
 
 
 class SurfaceTension(_Model):
     """Akinci et al. 2013 cohesion + curvature surface tension."""
 
-    coefficient: Annotated[float, Field(ge=0.0)]
+    coefficient: Annotated[float, Field(ge=0.0, le=1.0e6)]
     """γ of Akinci et al. 2013, eqs. 1 and 4."""
-    surface_threshold: Annotated[float, Field(ge=0.0)] = 0.3
+    surface_threshold: Annotated[float, Field(ge=0.0, le=1.0e3)] = 0.3
     """Wang 2023: surface tension acts on particle i only where |n_i| > l (l = 0.3 in the paper)."""
     surface_only: bool = True
 
@@ -214,16 +219,16 @@ class DFSPHSolve(_Model):
     """When DFSPH's iterative solves stop (Bender & Koschier 2017, §4: the mean error, as a
     fraction of ρ0; the papers' defaults)."""
 
-    density_tolerance: PositiveFloat = 1.0e-4
+    density_tolerance: Annotated[float, Field(ge=1.0e-9, le=1.0)] = 1.0e-4
     """Constant-density solve: stop when mean(max(ρ* − ρ0, 0)) ≤ this × ρ0 (0.01 %)."""
-    divergence_tolerance: PositiveFloat = 1.0e-3
+    divergence_tolerance: Annotated[float, Field(ge=1.0e-9, le=1.0)] = 1.0e-3
     """Divergence-free solve: stop when mean(max(Dρ/Dt, 0)) Δt ≤ this × ρ0 (0.1 % per step)."""
-    min_iterations: Annotated[int, Field(ge=1)] = 2
+    min_iterations: Annotated[int, Field(ge=1, le=100_000)] = 2
     """Fewest constant-density iterations per step."""
-    max_iterations: Annotated[int, Field(ge=1)] = 100
+    max_iterations: Annotated[int, Field(ge=1, le=100_000)] = 100
     """Most constant-density iterations per step; a step that needs more is counted and warned about."""
-    divergence_min_iterations: Annotated[int, Field(ge=1)] = 1
-    divergence_max_iterations: Annotated[int, Field(ge=1)] = 100
+    divergence_min_iterations: Annotated[int, Field(ge=1, le=100_000)] = 1
+    divergence_max_iterations: Annotated[int, Field(ge=1, le=100_000)] = 100
     warm_start: Annotated[float, Field(ge=0.0, le=1.0)] = 0.5
     """Each solve starts from this fraction of the last step's κ: 0.5 as SPlisHSPlasH; 1.0 takes
     about a third of the iterations in a dam break, with the same front, but lets the solves'
@@ -252,19 +257,19 @@ class Physics(_Model):
     speed) or divergence-free SPH (Bender & Koschier 2015, 2017: pressure solved for a constant
     density and a divergence-free velocity; the step bound by the flow speed)."""
     dfsph: DFSPHSolve = DFSPHSolve()
-    rest_density: PositiveFloat = 1000.0
+    rest_density: Annotated[float, Field(ge=1.0e-3, le=1.0e5)] = 1000.0
     """ρ0 (kg/m³)."""
     eos: Annotated[TaitEOS | LinearEOS, Field(discriminator="type")] = TaitEOS()
-    viscosity: Annotated[float, Field(ge=0.0)] = 0.0
+    viscosity: Annotated[float, Field(ge=0.0, le=1.0e9)] = 0.0
     """Dynamic viscosity μ (Pa·s) of the Müller et al. 2003 viscosity force (eq. 14)."""
-    artificial_viscosity: Annotated[float, Field(ge=0.0)] = 0.0
+    artificial_viscosity: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0
     """Monaghan 1992 α (dimensionless, 0.01–0.1): damps the acoustic noise of weak compressibility."""
-    wall_friction: Annotated[float, Field(ge=0.0)] = 0.0
+    wall_friction: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0
     """Friction of the container walls (Akinci et al. 2012 eq. 11): Monaghan's α between a fluid
     particle and the wall particles, which are at rest; 0 = free slip."""
     surface_tension: SurfaceTension | None = None
     gravity: Vec3 = (0.0, -9.81, 0.0)
-    gravity_ramp_time: Annotated[float, Field(ge=0.0)] = 0.0
+    gravity_ramp_time: Duration = 0.0
     """Switch gravity on smoothly over this time (s), as Adami et al. 2012 do for a tank at rest."""
     density: Literal["summation", "continuity"] = "summation"
     """Density by kernel summation (no drift; splashes and jets stay right) or by the continuity
@@ -274,7 +279,7 @@ class Physics(_Model):
 
 
 class Particles(_Model):
-    spacing: PositiveFloat
+    spacing: Annotated[float, Field(ge=1.0e-6, le=100.0)]
     """Particle spacing Δx (m); a particle's mass is ρ0 times its lattice volume."""
     support_factor: Annotated[float, Field(ge=1.0, le=4.0)] = 2.0
     """Support radius h = support_factor × spacing (Müller kernels vanish beyond h)."""
@@ -285,32 +290,33 @@ class Particles(_Model):
 
 
 class Time(_Model):
-    end_time: PositiveFloat
+    end_time: Annotated[float, Field(ge=1.0e-6, le=1.0e6)]
     """Simulated time (s)."""
-    fps: PositiveFloat = 30.0
+    fps: Annotated[float, Field(ge=1.0e-3, le=1.0e5)] = 30.0
     """Output frames per simulated second."""
     cfl: Annotated[float, Field(gt=0.0, le=1.0)] = 0.4
     """Courant number λ in Δt ≤ λ Δx / (c + |v|max)."""
-    max_dt: PositiveFloat = 1.0e-3
-    dt: PositiveFloat | None = None
+    max_dt: Annotated[float, Field(ge=1.0e-9, le=10.0)] = 1.0e-3
+    """Longest adaptive step (s); at least 1 ns."""
+    dt: Annotated[float, Field(ge=1.0e-9, le=10.0)] | None = None
     """Fixed time step (s); when set, the adaptive limits are not applied."""
 
 
 class Monitor(_Model):
     """When a run counts as diverged (checked on the device every ≤ 64 substeps and at every frame)."""
 
-    max_density_ratio: Annotated[float, Field(gt=1.0)] = 1.5
+    max_density_ratio: Annotated[float, Field(gt=1.0, le=1.0e3)] = 1.5
     """ρ/ρ0 above this is unphysical for weakly compressible SPH (it aims at ~1 %)."""
     max_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = 0.01
     """Diverged when more than this fraction of particles is over the density bound."""
-    domain_margin: Annotated[float, Field(ge=0.0)] = 1.0
+    domain_margin: Annotated[float, Field(ge=0.0, le=1.0e3)] = 1.0
     """A particle farther than this many container sizes outside the container is out of the domain."""
     max_out_fraction: Annotated[float, Field(ge=0.0, le=1.0)] = 0.05
     """Diverged when more than this fraction of the particles is out of the domain; fewer (splashes
     out of an open container) are left at rest where they left and not written."""
-    max_courant: PositiveFloat = 1.0
+    max_courant: Annotated[float, Field(gt=0.0, le=1.0e9)] = 1.0
     """Diverged when Δt (c + |v|max)/Δx exceeds this (a fixed ``time.dt`` too long for the flow)."""
-    max_energy_gain: PositiveFloat = 0.5
+    max_energy_gain: Annotated[float, Field(gt=0.0, le=1.0e6)] = 0.5
     """Diverged when the mechanical energy per kg grows by more than this fraction of the budget
     (initial energy + kinetic energy at Mach 0.1) with no source to supply it."""
 
@@ -319,11 +325,11 @@ class Color(_Model):
     """The paper's HSV colouring (Wang 2023, Algorithm 1)."""
 
     space: Literal["velocity", "position"] = "velocity"
-    scale: PositiveFloat | Literal["auto"] = 1.0
+    scale: Annotated[float, Field(ge=1.0e-9, le=1.0e9)] | Literal["auto"] = 1.0
     """Magnitude (m/s, or m for position) that maps to full saturation; ``auto`` fixes it from the
     scene before the run (:func:`warpsph.color.color_scale`: the free-fall speed of the fluid's drop,
     or the container's x–y radius), so stored frames and any later render share one scale."""
-    exponent: PositiveFloat = 2.0
+    exponent: Annotated[float, Field(ge=1.0e-3, le=100.0)] = 2.0
     """S = (|(x, y)| / scale)^exponent; 2 in the paper."""
 
 
@@ -367,9 +373,14 @@ class Render(_Model):
     """Off-screen pictures of the run: ``png/frame_NNNNN.png`` for every frame, ``movie.mp4``."""
 
     mp4: bool = True
-    size: tuple[Annotated[int, Field(ge=16, multiple_of=2)], Annotated[int, Field(ge=16, multiple_of=2)]] = (1280, 720)
+    size: tuple[
+        Annotated[int, Field(ge=16, le=16384, multiple_of=2)], Annotated[int, Field(ge=16, le=16384, multiple_of=2)]
+    ] = (
+        1280,
+        720,
+    )
     """Width and height in pixels (even, as H.264 in yuv420p needs)."""
-    fps: PositiveFloat | None = None
+    fps: Annotated[float, Field(ge=1.0e-3, le=1000.0)] | None = None
     """Movie frame rate; default the scene's output fps (real time)."""
     color: Literal["velocity", "position", "speed", "density", "pressure"] = "velocity"
     style: Literal["particles", "surface"] = "particles"
@@ -377,7 +388,7 @@ class Render(_Model):
     defaults) shaded smoothly with the colours interpolated to its vertices."""
     camera: Camera | None = None
     """Default: looks at the container from the front, slightly above and to the side."""
-    point_size: PositiveFloat | None = None
+    point_size: Annotated[float, Field(ge=0.1, le=1000.0)] | None = None
     """Sprite size in pixels; default from the particle spacing and the camera's view."""
 
 
@@ -385,8 +396,8 @@ class Checkpoint(_Model):
     """The whole solver state, written every ``every_frames`` frames (the last ``keep`` kept), so that
     ``warpsph run --resume RUN_DIR`` continues a killed run or extends a finished one."""
 
-    every_frames: Annotated[int, Field(ge=1)] = 10
-    keep: Annotated[int, Field(ge=1)] = 2
+    every_frames: Count = 10
+    keep: Annotated[int, Field(ge=1, le=1000)] = 2
 
 
 class Output(_Model):
@@ -419,7 +430,7 @@ class Output(_Model):
 
 
 class Scene(_Model):
-    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
+    name: Annotated[str, Field(pattern=NAME_PATTERN)]
     device: Annotated[str, Field(pattern=r"^(auto|cpu|cuda(:[0-9]+)?)$")] = "auto"
     """Warp device: ``auto`` (first GPU if any, else CPU), ``cpu`` or ``cuda:N``."""
     particles: Particles
@@ -437,7 +448,7 @@ class Scene(_Model):
     color: Color | None = Color()
     output: Output = Output()
     monitor: Monitor = Monitor()
-    seed: int = 0
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
 
     @model_validator(mode="after")
     def _consistent(self) -> Scene:
@@ -530,148 +541,6 @@ def inner_width(container) -> float:
         "bottle": lambda: 2 * c.neck_radius,
     }
     return c.scale * widths[c.type]()
-
-
-def _format_error(error: ValidationError, source: str) -> str:
-    first = error.errors()[0]
-    where = ".".join(str(p) for p in first["loc"] if not str(p).startswith(("function-after", "tagged")))
-    more = f" (and {error.error_count() - 1} more)" if error.error_count() > 1 else ""
-    message = first["msg"].removeprefix("Value error, ")
-    if first["type"] == "extra_forbidden":
-        message = "unknown key; remove it or check its spelling (`warpsph schema` lists the keys)"
-    return f"{source}: {where or '<top>'}: {message}{more}"
-
-
-def parse_override(text: str) -> tuple[list[str], Any]:
-    """``a.b.0.c=VALUE`` → (path, YAML-parsed value)."""
-    key, sep, value = text.partition("=")
-    if not sep or not key:
-        raise ConfigError(f"--set {text!r}: expected KEY=VALUE, e.g. --set particles.spacing=0.005")
-    try:
-        parsed = yaml.safe_load(value)
-    except yaml.YAMLError:
-        parsed = value
-    return key.split("."), parsed
-
-
-def apply_override(data: dict, path: list[str], value: Any) -> None:
-    """Set ``data[path[0]][path[1]]... = value``, creating mappings on the way; list items by index."""
-    node: Any = data
-    for i, part in enumerate(path):
-        last = i == len(path) - 1
-        if isinstance(node, list):
-            if not part.isdigit() or int(part) >= len(node):
-                raise ConfigError(
-                    f"--set {'.'.join(path)}: {part!r} is not an index of the list at "
-                    f"{'.'.join(path[:i]) or '<top>'} (length {len(node)})"
-                )
-            key: Any = int(part)
-        elif isinstance(node, dict):
-            key = part
-        else:
-            raise ConfigError(f"--set {'.'.join(path)}: {'.'.join(path[:i])} is not a mapping")
-        if last:
-            node[key] = value
-        else:
-            if isinstance(node, dict) and (key not in node or node[key] is None):
-                node[key] = {}
-            node = node[key]
-
-
-def read_yaml(path: Path) -> dict:
-    """Read a YAML mapping with ``safe_load``; errors name the file and line."""
-    if not path.is_file():
-        raise ConfigError(f"{path}: file not found; check the path")
-    raw = path.read_bytes()
-    if b"\0" in raw:
-        raise ConfigError(f"{path}: a binary file, not a YAML scene; give the scene's .yaml file")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(
-            f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); save it as UTF-8"
-        ) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError(f"{path}:{where}: YAML syntax error: {problem}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping of scene keys at the top level")
-    return data
-
-
-def non_finite(data: Any, path: str = "") -> tuple[str, float] | None:
-    """The first key (dotted path) whose value is a NaN or infinite number, and that value."""
-    if isinstance(data, float) and not math.isfinite(data):
-        return path, data
-    items = data.items() if isinstance(data, dict) else enumerate(data) if isinstance(data, list | tuple) else ()
-    for key, value in items:
-        found = non_finite(value, f"{path}.{key}" if path else str(key))
-        if found:
-            return found
-    return None
-
-
-def scene_from_dict(data: dict, source: str = "<scene>", base_dir: Path | None = None) -> Scene:
-    """Validate a scene mapping; relative file paths in it are taken from ``base_dir``. A NaN or
-    infinite number anywhere (the file or ``--set``) is refused before anything else."""
-    found = non_finite(data)
-    if found:
-        key, value = found
-        raise ConfigError(f"{source}: {key}: {value} is not a finite number; give a finite value")
-    try:
-        return Scene.model_validate(data, context={"base_dir": base_dir})
-    except ValidationError as exc:
-        raise ConfigError(_format_error(exc, source)) from None
-
-
-def deep_merge(base: dict, changes: dict) -> dict:
-    """``base`` with ``changes`` applied: mappings merge key by key, anything else replaces."""
-    merged = dict(base)
-    for key, value in changes.items():
-        merged[key] = deep_merge(merged[key], value) if isinstance(value, dict) and isinstance(
-            merged.get(key), dict) else value  # fmt: skip
-    return merged
-
-
-def read_scene_yaml(path: Path, seen: tuple[Path, ...] = ()) -> dict:
-    """A scene mapping; ``extends: other.yaml`` (relative to this file) starts from another scene."""
-    data = read_yaml(path)
-    base = data.pop("extends", None)
-    if base is None:
-        return data
-    base_path = (path.parent / str(base)).resolve()
-    if base_path in seen:
-        raise ConfigError(f"{path}: extends: {base} extends itself")
-    return deep_merge(read_scene_yaml(base_path, (*seen, base_path)), data)
-
-
-def load_model(model: type[BaseModel], path: Path) -> BaseModel:
-    """Read a YAML file into a pydantic model (a study, a sweep); errors are one line naming the key."""
-    try:
-        return model.model_validate(read_yaml(path))
-    except ValidationError as exc:
-        raise ConfigError(_format_error(exc, str(path))) from None
-
-
-def scene_with(path: Path, changes: dict[str, Any], source: str | None = None) -> Scene:
-    """The scene file at ``path`` with ``{"a.b": value}`` changes applied, validated."""
-    data = read_scene_yaml(path)
-    for key, value in changes.items():
-        apply_override(data, key.split("."), value)
-    return scene_from_dict(data, source or str(path), path.parent)
-
-
-def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
-    """Read, override and validate a scene file. Raises :class:`ConfigError` with one line."""
-    path = Path(path)
-    data = read_scene_yaml(path)
-    for text in overrides:
-        apply_override(data, *parse_override(text))
-    return scene_from_dict(data, str(path), path.parent)
 
 
 def scene_schema() -> dict:

@@ -8,6 +8,8 @@ import tempfile
 
 import warp as wp
 
+from warpsph.errors import ConfigError
+
 NO_DRIVER = "Could not find or load the NVIDIA CUDA driver"
 
 
@@ -33,8 +35,16 @@ def init_warp() -> None:
 
 
 def resolve_device(name: str) -> str:
-    """``auto`` → the first CUDA device if Warp sees one, else ``cpu``."""
+    """``auto`` → the first CUDA device if Warp sees one, else ``cpu``; ``cuda`` → ``cuda:0``. A device
+    this machine does not have is a :class:`ConfigError` naming the ones it has."""
     init_warp()
+    gpus = wp.get_cuda_device_count() if wp.is_cuda_available() else 0
     if name == "auto":
-        return "cuda:0" if wp.is_cuda_available() else "cpu"
-    return name
+        return "cuda:0" if gpus else "cpu"
+    if name == "cpu":
+        return name
+    kind, _, index = name.partition(":")
+    if kind == "cuda" and (index or "0").isdigit() and int(index or 0) < gpus:
+        return f"cuda:{int(index or 0)}"
+    have = ", ".join(["cpu", *(f"cuda:{k}" for k in range(gpus))])
+    raise ConfigError(f"device: {name!r} is not on this machine (it has {have}); pass --device auto or one of those")

@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from warpsph.config import Emitter, FluidBlock
+from warpsph.config import Emitter, FluidBlock, Scene
+from warpsph.forces.pressure import hydrostatic_density
 
 
 def _axis_count(length: float, spacing: float) -> int:
@@ -53,3 +54,30 @@ def nozzle_layer(emitter: Emitter, spacing: float) -> np.ndarray:
     outer = rings[min(int(np.searchsorted(np.cumsum(counts), needed - 1e-9)), len(rings) - 1)]
     inside = r2 <= outer
     return np.asarray(emitter.position) + a[inside][:, None] * u + b[inside][:, None] * w
+
+
+def initial_particles(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Positions, velocities (n, 3), densities, pressures and block indices (n,) of every fluid
+    block, in scene order: ρ0 and 0, or for blocks marked ``hydrostatic`` the pressure ρ0 |g| d at the depth d below
+    the block's top and the density the EOS turns into it (WCSPH; DFSPH sums its density)."""
+    rng = np.random.default_rng(scene.seed)
+    spacing, phys = scene.particles.spacing, scene.physics
+    g = np.asarray(phys.gravity, dtype=float)
+    down = g / max(float(np.linalg.norm(g)), 1e-30)
+    positions, velocities, densities, pressures = [np.zeros((0, 3))], [np.zeros((0, 3))], [np.zeros(0)], [np.zeros(0)]
+    index = [np.zeros(0, dtype=int)]
+    for k, block in enumerate(scene.fluid_blocks):
+        x = sample_fluid_block(block, spacing, rng)
+        positions.append(x)
+        velocities.append(np.tile(block.velocity, (len(x), 1)))
+        rho, p = np.full(len(x), phys.rest_density), np.zeros(len(x))
+        if block.hydrostatic:
+            corners = np.array(np.meshgrid(*zip(block.min, block.max), indexing="ij")).reshape(3, -1).T
+            depth = x @ down - (corners @ down).min()
+            p = phys.rest_density * float(np.linalg.norm(g)) * np.maximum(depth, 0.0)
+            if phys.solver == "wcsph":
+                rho = hydrostatic_density(depth, phys.rest_density, float(np.linalg.norm(g)), phys.eos)
+        densities.append(rho)
+        pressures.append(p)
+        index.append(np.full(len(x), k))
+    return tuple(np.concatenate(a) for a in (positions, velocities, densities, pressures, index))

@@ -1,7 +1,15 @@
-"""What a run will need, estimated from the scene before anything is allocated, started or written:
-particles (fluid, walls, emitter reserves) against the device's free memory, and the frames it will
-write against the output folder's free disk space. Each refusal is one line naming the key, the
-value and the fix (:class:`ConfigError`, exit 2)."""
+"""The preflight: every check a run makes before its first step, in one function that ``warpsph
+validate`` and ``warpsph run`` both call (:func:`preflight`), so that a scene ``validate`` passes does
+not fail later for a reason it could have known.
+
+In order, each before anything larger is allocated, started or written: the device is present;
+the clock can reach the end time (frames, and substeps at the longest step the scene allows) and
+float32 positions resolve the spacing where the scene lies; particles (fluid, walls, emitter
+reserves) fit the device's and the host's free memory, estimated from the geometry alone; then
+the fluid is sampled: every block holds particles and lies inside the container, every emitter's
+nozzle too; the frames fit the output folder's free disk; the output folder may be written in
+the run's mode (:mod:`warpsph.paths`); off-screen rendering works where the scene renders. Each
+refusal is one line naming the key, the value and the fix (:class:`ConfigError`, exit 2)."""
 
 from __future__ import annotations
 
@@ -13,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from warpsph import paths
 from warpsph.config import Scene, frame_count
 from warpsph.errors import ConfigError
 from warpsph.shapes import ContainerGeometry
@@ -50,6 +59,7 @@ def estimate(scene: Scene) -> Estimate:
     radius thick over its bounding box's surface), without sampling anything."""
     dx, h = scene.particles.spacing, scene.particles.support_radius
     fluid = sum(math.prod(math.floor((hi - lo) / dx) + 1 for lo, hi in zip(b.min, b.max)) for b in scene.fluid_blocks)
+    fluid = min(fluid, 2**62)  # a block of 1e18 particles is refused by its bytes, not by an overflow
     reserve = sum(e.flow_rate * max(e.end_time - e.start_time, 0.0) / dx**3 for e in scene.emitters)
     walls = 0.0
     if scene.container is not None:
@@ -124,3 +134,158 @@ def check_disk(scene: Scene, out_dir: Path, particles: int, warn_only: bool = Fa
     if warn_only:
         return line
     raise ConfigError(line)
+
+
+MAX_FRAMES = 1_000_000
+MAX_SUBSTEPS = 100_000_000  # at 1e4 substeps a second (a GPU's best on small scenes), about three hours
+POSITION_RESOLUTION = 2.0**-16  # the spacing, as a fraction of the largest coordinate: 128 float32 ulps
+MAX_NOZZLE_POINTS = 1_000_000
+
+
+def check_clock(scene: Scene, longest_step: float) -> tuple[int, int]:
+    """Refuse a run whose clock cannot reach its end: too many frames, or more substeps than
+    ``MAX_SUBSTEPS`` even at ``longest_step`` (s), the longest step the scene allows. Returns
+    (frames, fewest substeps)."""
+    t = scene.time
+    frames = t.end_time * t.fps
+    if frames > MAX_FRAMES:
+        raise ConfigError(
+            f"time.fps: {t.fps:g} frames/s for {t.end_time:g} s is {frames:.3g} frames, more than {MAX_FRAMES}; "
+            "lower time.fps or time.end_time"
+        )
+    steps = t.end_time / longest_step
+    if steps > MAX_SUBSTEPS:
+        key = "time.dt" if t.dt is not None else "time.max_dt" if longest_step >= t.max_dt else "particles.spacing"
+        raise ConfigError(
+            f"{key}: the longest step this scene allows is {longest_step:.3g} s, so {t.end_time:g} s take at least "
+            f"{steps:.3g} substeps (more than {MAX_SUBSTEPS:.0e}); raise {key} or shorten time.end_time"
+        )
+    return frame_count(scene), math.ceil(steps)
+
+
+def check_resolution(scene: Scene, container: ContainerGeometry | None) -> None:
+    """Refuse a spacing float32 positions cannot resolve where the scene lies."""
+    points = [np.abs(p) for b in scene.fluid_blocks for p in (b.min, b.max)] + [np.abs(e.position) for e in
+                                                                               scene.emitters]  # fmt: skip
+    if container is not None:
+        points += [np.abs(p) for p in container.bounds()]
+    far = max((float(np.max(p)) for p in points), default=0.0)
+    finest = POSITION_RESOLUTION * far
+    if scene.particles.spacing < finest:
+        raise ConfigError(
+            f"particles.spacing: {scene.particles.spacing:g} m is finer than float32 positions resolve {far:.3g} m "
+            f"from the origin (at least {finest:.3g} m there); move the scene nearer the origin or raise the spacing"
+        )
+
+
+@dataclass(frozen=True)
+class Fluid:
+    """The fluid's particles as sampled for the run (inside the container): positions and
+    velocities (n, 3), densities and pressures (n,)."""
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    densities: np.ndarray
+    pressures: np.ndarray
+
+
+def sample_fluid(scene: Scene, container: ContainerGeometry | None) -> Fluid:
+    """The blocks' particles (:func:`warpsph.geometry.initial_particles`), checked: every block holds
+    particles at this spacing and lies inside the container, every emitter's nozzle too."""
+    from warpsph.geometry import initial_particles
+
+    spacing = scene.particles.spacing
+    for k, e in enumerate(scene.emitters):
+        points = e.flow_rate / e.speed / spacing**2
+        if points > MAX_NOZZLE_POINTS:
+            raise ConfigError(
+                f"emitters.{k}: a nozzle of {points:.3g} particles a layer at this spacing (flow_rate / speed is its "
+                f"area); lower flow_rate or raise speed"
+            )
+    blocks = initial_particles(scene)
+    counts = np.bincount(blocks[4], minlength=len(scene.fluid_blocks))
+    empty = np.flatnonzero(counts == 0)
+    if len(empty):
+        b = scene.fluid_blocks[empty[0]]
+        raise ConfigError(
+            f"fluid_blocks.{empty[0]}: from {list(b.min)} to {list(b.max)} m holds no particle at particles.spacing "
+            f"{spacing:g} m; make it at least one spacing wide on every axis"
+        )
+    positions, velocities, densities, pressures, block = blocks
+    if container is not None:
+        phi = container.distance(positions) if len(positions) else np.zeros(0)
+        outside = np.flatnonzero(phi > 0.0)
+        if len(outside):
+            k = int(block[outside[0]])
+            raise ConfigError(
+                f"fluid_blocks.{k}: {len(outside)} particles lie outside the container (e.g. at "
+                f"{np.round(positions[outside[0]], 4).tolist()} m); move the block inside it"
+            )
+        for k, e in enumerate(scene.emitters):
+            if container.distance(np.array([e.position]))[0] > 0.0:
+                raise ConfigError(
+                    f"emitters.{k}: the nozzle at {list(e.position)} m pours from outside the container; move its "
+                    "position inside it (or above an open top)"
+                )
+        inside = phi < -0.25 * spacing  # none in the wall's first half layer
+        positions, velocities, densities, pressures = (a[inside] for a in (positions, velocities, densities, pressures))
+    if len(positions) == 0 and not scene.emitters:
+        raise ConfigError("fluid_blocks: no block holds a particle inside the container; enlarge a block")
+    return Fluid(positions, velocities, densities, pressures)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What the preflight found: the device, the fluid as sampled, counts and estimates."""
+
+    device: str
+    device_name: str
+    container: ContainerGeometry | None
+    fluid: Fluid
+    estimate: Estimate
+    frames: int
+    substeps: int  # at least
+    warnings: tuple[str, ...]
+
+    def summary(self) -> str:
+        """What ``validate`` prints: counts and estimates."""
+        est = self.estimate
+        return (
+            f"{len(self.fluid.positions)} fluid particles, {est.reserve} emitter reserve, about {est.walls} wall "
+            f"particles; about {est.device_bytes() / 1e6:.3g} MB on {self.device_name}; {self.frames + 1} frames, "
+            f"at least {self.substeps} substeps"
+        )
+
+
+def preflight(
+    scene: Scene, out_dir: Path | None, device: str | None = None, mode: paths.Mode = "new",
+    low_disk_ok: bool = False,
+) -> Plan:  # fmt: skip
+    """Every check a run makes before its first step (the module's docstring lists them), on
+    ``device`` (default the scene's); ``out_dir`` None leaves out the output folder and the disk.
+    Nothing is written."""
+    import warp as wp
+
+    from warpsph.core.boundaries import periods
+    from warpsph.core.terms import sound_speed
+    from warpsph.device import resolve_device
+    from warpsph.timestep import longest_step
+
+    name = resolve_device(device or scene.device)
+    target = wp.get_device(name)
+    container = ContainerGeometry(scene.container, tuple(periods(scene))) if scene.container is not None else None
+    check_resolution(scene, container)
+    frames, substeps = check_clock(scene, longest_step(scene, 0.0 if scene.physics.solver == "dfsph" else
+                                                       sound_speed(scene)))  # fmt: skip
+    est = check_memory(scene, float(target.free_memory), target.name, None if target.is_cpu else host_free_bytes())
+    fluid = sample_fluid(scene, container)
+    warnings = []
+    if out_dir is not None:
+        paths.check_folder(out_dir, mode, "run")
+        line = check_disk(scene, out_dir, est.particles, warn_only=low_disk_ok)
+        warnings += [line] if line else []
+    if scene.output.render is not None:  # no OpenGL: one line before anything is written
+        from warpsph.render import check_backend
+
+        check_backend()
+    return Plan(name, str(target.name), container, fluid, est, frames, substeps, tuple(warnings))

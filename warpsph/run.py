@@ -20,64 +20,26 @@ from warpsph.color import color_centre, color_scale, position_color_kernel, velo
 from warpsph.config import Scene, frame_count
 from warpsph.core.boundaries import periods
 from warpsph.core.driver import Simulation
-from warpsph.device import resolve_device
-from warpsph.errors import ConfigError, OutputError, SimulationDiverged
-from warpsph.forces.pressure import hydrostatic_density
-from warpsph.geometry import sample_fluid_block
+from warpsph.errors import OutputError, SimulationDiverged
 from warpsph.io.sinks import wants_sinks
 from warpsph.io.writer import open_writer
 from warpsph.monitor import HealthMonitor
-from warpsph.preflight import check_disk, check_memory, host_free_bytes
+from warpsph.paths import Mode, claim
+from warpsph.preflight import Plan, preflight, sample_fluid
+from warpsph.reader import MANIFEST, RESOLVED_SCENE
 from warpsph.shapes import ContainerGeometry
 from warpsph.timestep import time_step_warnings
 
 
-def initial_particles(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Positions, velocities (n, 3), densities and pressures (n,) of every fluid block, in scene
-    order: ρ0 and 0, or for blocks marked ``hydrostatic`` the pressure ρ0 |g| d at the depth d below
-    the block's top and the density the EOS turns into it (WCSPH; DFSPH sums its density)."""
-    rng = np.random.default_rng(scene.seed)
-    spacing, phys = scene.particles.spacing, scene.physics
-    g = np.asarray(phys.gravity, dtype=float)
-    down = g / max(float(np.linalg.norm(g)), 1e-30)
-    positions, velocities, densities, pressures = [np.zeros((0, 3))], [np.zeros((0, 3))], [np.zeros(0)], [np.zeros(0)]
-    for block in scene.fluid_blocks:
-        x = sample_fluid_block(block, spacing, rng)
-        positions.append(x)
-        velocities.append(np.tile(block.velocity, (len(x), 1)))
-        rho, p = np.full(len(x), phys.rest_density), np.zeros(len(x))
-        if block.hydrostatic:
-            corners = np.array(np.meshgrid(*zip(block.min, block.max), indexing="ij")).reshape(3, -1).T
-            depth = x @ down - (corners @ down).min()
-            p = phys.rest_density * float(np.linalg.norm(g)) * np.maximum(depth, 0.0)
-            if phys.solver == "wcsph":
-                rho = hydrostatic_density(depth, phys.rest_density, float(np.linalg.norm(g)), phys.eos)
-        densities.append(rho)
-        pressures.append(p)
-    return tuple(np.concatenate(a) for a in (positions, velocities, densities, pressures))
-
-
-def build_solver(scene: Scene, device: str | None = None) -> Simulation:
-    """Sample the fluid and the container and set up the solver on ``device`` (default the scene's).
-
-    Raises :class:`ConfigError` for a scene without fluid particles or with fluid outside its container.
-    """
-    positions, velocities, densities, pressures = initial_particles(scene)
-    if len(positions) == 0 and not scene.emitters:
-        raise ConfigError("fluid_blocks: no block holds a particle at this spacing; enlarge a block or add an emitter")
-    container = None
-    if scene.container is not None:
-        container = ContainerGeometry(scene.container, tuple(periods(scene)))
-        phi = container.distance(positions) if len(positions) else np.zeros(0)
-        outside = np.flatnonzero(phi > 0.0)
-        if len(outside):
-            raise ConfigError(
-                f"fluid_blocks: {len(outside)} particles lie outside the container (e.g. at "
-                f"{np.round(positions[outside[0]], 4).tolist()} m); move the blocks inside it"
-            )
-        inside = phi < -0.25 * scene.particles.spacing  # none in the wall's first half layer
-        positions, velocities, densities, pressures = (a[inside] for a in (positions, velocities, densities, pressures))
-    return Simulation(scene, positions, velocities, container, device, densities, pressures)
+def build_solver(scene: Scene, device: str | None = None, plan: Plan | None = None) -> Simulation:
+    """The solver of ``scene`` on ``device`` (default the scene's), from the fluid and container the
+    preflight sampled (``plan``), or sampled and checked here (:func:`warpsph.preflight.sample_fluid`)."""
+    if plan is None:
+        container = ContainerGeometry(scene.container, tuple(periods(scene))) if scene.container is not None else None
+        fluid = sample_fluid(scene, container)
+    else:
+        container, fluid = plan.container, plan.fluid
+    return Simulation(scene, fluid.positions, fluid.velocities, container, device, fluid.densities, fluid.pressures)
 
 
 def host_copy(solver: Simulation, name: str) -> np.ndarray:
@@ -124,16 +86,6 @@ def solve_summary(solver: Simulation) -> str:
     )
 
 
-def prepare_output(out_dir: Path) -> None:
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        probe = out_dir / ".write-test"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as exc:
-        raise ConfigError(f"{out_dir}: cannot write the output directory ({exc.strerror}); pass --out DIR") from None
-
-
 def versions() -> dict[str, str]:
     return {
         "warpsph": warpsph.__version__,
@@ -143,44 +95,63 @@ def versions() -> dict[str, str]:
     }
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a run, after its manifest was written: the message says where the run stopped,
+    what of it is on disk and how to go on."""
+
+
+def interrupted_message(out_dir: Path, scene: Scene, t: float, frames_done: int, frames: int) -> str:
+    """The one line Ctrl-C leaves: the simulated time, the last frame and checkpoint, the resume."""
+    last = checkpoint.newest_frame(out_dir)
+    if last is None:
+        how = "no checkpoint to resume from (set output.checkpoint to make runs resumable)"
+    else:
+        how = f"checkpoint of frame {last}; continue with: warpsph run --resume {out_dir}"
+    return (
+        f"run {scene.name} at t = {t:.4g} s of {scene.time.end_time:g} s: frames 0–{frames_done - 1} of {frames} are "
+        f"in {out_dir}; {how}"
+    )
+
+
 def run_scene(
     scene: Scene,
     out_dir: Path,
     device: str | None = None,
     progress: bool = True,
     low_disk_ok: bool = False,
-    resume: bool = False,
+    mode: Mode = "new",
 ) -> dict:
-    """Simulate ``scene`` and write its frames and manifest under ``out_dir``; returns the manifest.
+    """Simulate ``scene`` and write its frames and manifest into the run folder ``out_dir``; returns
+    the manifest.
 
-    What the run needs is checked first (memory of the device, disk space of ``out_dir``; with
-    ``low_disk_ok`` too little disk is a warning), before a process is started or a file written.
-    With ``resume``, the run continues from the newest checkpoint in ``out_dir`` (frames after it
-    are written again, and appended up to the scene's end time). Raises :class:`SimulationDiverged`
-    after writing a ``diverged`` manifest.
+    The preflight (:func:`warpsph.preflight.preflight`) runs first, then the folder is claimed
+    (:func:`warpsph.paths.claim`: locked; ``mode`` ``new`` refuses a folder that holds a run,
+    ``overwrite`` removes it whole, ``resume`` continues it from its newest checkpoint, its frames
+    after that written again and appended up to the scene's end time). Raises
+    :class:`SimulationDiverged` after writing a ``diverged`` manifest, :class:`RunInterrupted` on
+    Ctrl-C after writing an ``interrupted`` one.
     """
     start = time.perf_counter()
-    device = resolve_device(device or scene.device)
-    target = wp.get_device(device)
-    estimate = check_memory(scene, float(target.free_memory), target.name, None if target.is_cpu else host_free_bytes())
-    disk_warning = check_disk(scene, out_dir, estimate.particles, warn_only=low_disk_ok)
-    saved = checkpoint.latest(out_dir, scene) if resume else None
-    phases: dict = {"setup": 0.0, "simulate": 0.0, "output": 0.0}
-    if scene.output.render is not None:  # no OpenGL: one line before anything is written
-        from warpsph.render import check_backend
+    out_dir = Path(out_dir)
+    plan = preflight(scene, out_dir, device, mode, low_disk_ok)
+    with claim(out_dir, mode, "run"):
+        return _run(scene, out_dir, plan, progress, mode, start)
 
-        check_backend()
+
+def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, mode: Mode, start: float) -> dict:
+    """The run itself, in its claimed folder."""
+    saved = checkpoint.latest(out_dir, scene) if mode == "resume" else None
+    phases: dict = {"setup": 0.0, "simulate": 0.0, "output": 0.0}
     writer = open_writer(scene)  # a writer process imports its libraries while the solver is built
     try:
-        solver = build_solver(scene, device)  # bad geometry is reported before anything is written
-        prepare_output(out_dir)
-        atomic_write_bytes(out_dir / "scene.resolved.yaml", yaml.safe_dump(scene.model_dump(mode="json")).encode())
+        solver = build_solver(scene, plan.device, plan)
+        atomic_write_bytes(out_dir / RESOLVED_SCENE, yaml.safe_dump(scene.model_dump(mode="json")).encode())
         # the writer wrote the checkpoint after every frame before it was on disk
         writer.open(out_dir, list(enumerate(saved["meta"]["run"]["times"])) if saved else ())
     except BaseException:
         writer.abandon()
         raise
-    warnings = time_step_warnings(solver) + ([disk_warning] if disk_warning else [])
+    warnings = time_step_warnings(solver) + list(plan.warnings)
     for line in warnings:
         print(f"warning: {line}", file=sys.stderr)
     monitor = HealthMonitor(solver)
@@ -223,7 +194,6 @@ def run_scene(
             run = {"frame": index, "errors": errors, "times": times, "simulate_s": phases["simulate"]}
             data = checkpoint.encode(solver, monitor, run)
             writer.checkpoint(checkpoint.path_of(out_dir, index), data, scene.output.checkpoint.keep)
-            solver.neighbors.invalidate()  # a resumed run rebuilds its lists here; so does this one
         phases["output"] += time.perf_counter() - t0
 
     def finish(status: str, **extra) -> dict:
@@ -242,7 +212,7 @@ def run_scene(
             pressure_solves=solver.scheme.report(),
             **extra,
         )
-        atomic_write_json(out_dir / "manifest.json", manifest)
+        atomic_write_json(out_dir / MANIFEST, manifest)
         return manifest
 
     columns = (
@@ -260,8 +230,10 @@ def run_scene(
             task = bar.add_task(scene.name, total=scene.time.end_time, error=errors[-1], solves="")
             for index in range(first, frames + 1):
                 t0 = time.perf_counter()
-                solver.advance_to(min(index / scene.time.fps, scene.time.end_time), check=monitor)
-                phases["simulate"] += time.perf_counter() - t0
+                try:
+                    solver.advance_to(min(index / scene.time.fps, scene.time.end_time), check=monitor)
+                finally:  # an interrupted frame's time counts too
+                    phases["simulate"] += time.perf_counter() - t0
                 output(index)
                 bar.update(task, completed=solver.time, error=errors[-1], solves=solve_summary(solver))
         t0 = time.perf_counter()
@@ -271,9 +243,16 @@ def run_scene(
         writer.close()  # every frame before the divergence is finite and gets written
         finish("diverged", criterion=exc.criterion, diagnostic=str(exc))
         raise
-    except (KeyboardInterrupt, OutputError) as exc:
+    except KeyboardInterrupt:
+        with contextlib.suppress(OutputError, OSError):  # the frames queued are written first
+            writer.close()
+        message = interrupted_message(out_dir, scene, solver.time, manifest["frames"], frames + 1)
+        with contextlib.suppress(OSError):
+            finish("interrupted", diagnostic=message)
+        raise RunInterrupted(message) from None
+    except OutputError as exc:
         with contextlib.suppress(OutputError, OSError):  # the first error is the one to report
             writer.close()
-            finish("failed", diagnostic=str(exc) or "interrupted")
+            finish("failed", diagnostic=str(exc))
         raise
     return finish("completed")

@@ -113,6 +113,22 @@ def _stable_step(speed: float, accel: float, limits: TimeStepLimits, dt: wp.arra
     dt[0] = stable_time_step(speed, accel, limits)
 
 
+def stable_limit(scene: Scene, sound_speed: float, speed: float = 0.0, accel: float = 0.0) -> float:
+    """The adaptive step (s) :func:`stable_time_step` gives for the fastest particle's ``speed``
+    (m/s) and the largest acceleration ``accel`` (m/s²), computed as the device does (float32)."""
+    limits = TimeStepLimits.from_scene(scene, sound_speed)
+    limits.fixed_dt = 0.0
+    out = wp.zeros(1, dtype=float, device="cpu")
+    wp.launch(_stable_step, 1, inputs=(speed, accel, limits, out), device="cpu")
+    return float(out.numpy()[0])
+
+
+def longest_step(scene: Scene, sound_speed: float) -> float:
+    """The longest step (s) the scene can take: its fixed ``time.dt``, else the adaptive limit of
+    a fluid at rest (a flow only shortens it)."""
+    return scene.time.dt if scene.time.dt is not None else stable_limit(scene, sound_speed)
+
+
 def time_step_warnings(solver) -> list[str]:
     """A fixed ``time.dt`` is honoured, but said to be unsafe when it exceeds the adaptive limits
     for the initial state (speed of the fastest particle or emitter, gravity as acceleration)."""
@@ -121,11 +137,7 @@ def time_step_warnings(solver) -> list[str]:
         return []
     speed = float(np.sqrt(solver.stats.numpy()[0]))
     accel = float(np.linalg.norm(solver.scene.physics.gravity))
-    limits = TimeStepLimits.from_scene(solver.scene, solver.limits.sound_speed)
-    limits.fixed_dt = 0.0
-    out = wp.zeros(1, dtype=float, device="cpu")
-    wp.launch(_stable_step, 1, inputs=(speed, accel, limits, out), device="cpu")
-    limit = float(out.numpy()[0])
+    limit = stable_limit(solver.scene, solver.limits.sound_speed, speed, accel)
     if fixed <= limit * (1.0 + 1e-5):  # float32 limit against a float64 setting
         return []
     c = solver.limits.sound_speed

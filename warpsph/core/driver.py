@@ -354,7 +354,10 @@ class Simulation:
     def advance_to(self, frame_end: float, check=None) -> None:
         """Substep until the simulated clock reaches ``frame_end`` (s), syncing once per chunk of at
         most 64 substeps, when ``check()`` (the run's monitor) runs too; emitters release their
-        layers at their exact times on the way."""
+        layers at their exact times on the way. The first substep rebuilds the neighbour lists, as
+        a run resumed at this frame from its checkpoint (which holds no lists) does: so a run
+        repeats itself bit for bit on the CPU whether or not it wrote checkpoints, or was resumed."""
+        self.neighbors.invalidate()
         while True:
             t, _, _, dt = self.clock.numpy()
             if dt > 0.0:

@@ -6,17 +6,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from warpsph.config import Scene, scene_from_dict
 from warpsph.errors import ConfigError
-
-
-def run_scene_file(run_dir: Path) -> Scene:
-    path = run_dir / "scene.resolved.yaml"
-    if not path.is_file():
-        raise ConfigError(f"{run_dir}: not a run directory (no scene.resolved.yaml); pass the folder a run wrote")
-    return scene_from_dict(yaml.safe_load(path.read_text()), str(path))
+from warpsph.reader import run_scene_file
 
 
 def stored_formats(run_dir: Path) -> list[str]:

@@ -28,9 +28,10 @@ from pathlib import Path
 import numpy as np
 
 from warpsph.checkpoint import write_checkpoint
-from warpsph.config import Scene, scene_from_dict
+from warpsph.config import Scene
 from warpsph.errors import ConfigError, OutputError
 from warpsph.io.sinks import Sink, make_sinks, preload, wants_sinks
+from warpsph.reader import scene_from_dict
 from warpsph.surface import wants_surface, with_surface
 
 
