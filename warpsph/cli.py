@@ -131,7 +131,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     """The whole run into its own ``png/`` and ``movie.mp4``; a part of it (``--frames``) or any
     render elsewhere into ``--out``, a folder of its own."""
     from warpsph.config import Render
-    from warpsph.io.export import run_frames
+    from warpsph.io.export import checked_run_frames
     from warpsph.reader import run_scene_file, validate
     from warpsph.render import render_frames
 
@@ -141,7 +141,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     given = (("size", args.size), ("fps", args.fps), ("color", args.color), ("style", args.style))
     options.update({k: v for k, v in given if v})
     options = validate(Render, options, "render")
-    loaders = run_frames(run)
+    loaders = checked_run_frames(run)
     frames = list(enumerate(loaders))[args.frames or slice(None)]
     if not frames:
         raise ConfigError(f"render --frames: none of the {len(loaders)} frames is in the range; give A:B within it")

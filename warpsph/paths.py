@@ -105,6 +105,12 @@ def check_folder(folder: Path, mode: Mode, what: str, flag: str = "--overwrite")
             f"{what}: {folder} holds files that are not a warpsph output ({', '.join(entries[:3])}"
             f"{', …' if len(entries) > 3 else ''}); choose a new or empty folder"
         )
+    links = [name for name in entries if (folder / name).is_symlink()]
+    if links and mode != "overwrite":
+        raise ConfigError(
+            f"{what}: {folder / links[0]} is a symbolic link; warpsph writes only into real folders (remove the "
+            "link, or pass --overwrite to replace the run whole)"
+        )
     if mode == "new":
         raise ConfigError(
             f"{what}: {folder} holds an earlier output; pass {flag} to replace it whole"

@@ -155,7 +155,8 @@ def check_clock(scene: Scene, longest_step: float) -> tuple[int, int]:
         )
     steps = t.end_time / longest_step
     if steps > MAX_SUBSTEPS:
-        key = "time.dt" if t.dt is not None else "time.max_dt" if longest_step >= t.max_dt else "particles.spacing"
+        bound_by_max_dt = longest_step >= t.max_dt * (1.0 - 1e-6)  # float32 against the float64 setting
+        key = "time.dt" if t.dt is not None else "time.max_dt" if bound_by_max_dt else "particles.spacing"
         raise ConfigError(
             f"{key}: the longest step this scene allows is {longest_step:.3g} s, so {t.end_time:g} s take at least "
             f"{steps:.3g} substeps (more than {MAX_SUBSTEPS:.0e}); raise {key} or shorten time.end_time"
@@ -178,6 +179,17 @@ def check_resolution(scene: Scene, container: ContainerGeometry | None) -> None:
         )
 
 
+def check_nozzles(scene: Scene) -> None:
+    """Refuse a nozzle whose one layer (its area flow_rate / speed, in spacings²) would not fit."""
+    for k, e in enumerate(scene.emitters):
+        points = e.flow_rate / e.speed / scene.particles.spacing**2
+        if points > MAX_NOZZLE_POINTS:
+            raise ConfigError(
+                f"emitters.{k}: a nozzle of {points:.3g} particles a layer at this spacing (flow_rate / speed is its "
+                f"area); lower flow_rate or raise speed"
+            )
+
+
 @dataclass(frozen=True)
 class Fluid:
     """The fluid's particles as sampled for the run (inside the container): positions and
@@ -195,13 +207,6 @@ def sample_fluid(scene: Scene, container: ContainerGeometry | None) -> Fluid:
     from warpsph.geometry import initial_particles
 
     spacing = scene.particles.spacing
-    for k, e in enumerate(scene.emitters):
-        points = e.flow_rate / e.speed / spacing**2
-        if points > MAX_NOZZLE_POINTS:
-            raise ConfigError(
-                f"emitters.{k}: a nozzle of {points:.3g} particles a layer at this spacing (flow_rate / speed is its "
-                f"area); lower flow_rate or raise speed"
-            )
     blocks = initial_particles(scene)
     counts = np.bincount(blocks[4], minlength=len(scene.fluid_blocks))
     empty = np.flatnonzero(counts == 0)
@@ -277,6 +282,7 @@ def preflight(
     check_resolution(scene, container)
     frames, substeps = check_clock(scene, longest_step(scene, 0.0 if scene.physics.solver == "dfsph" else
                                                        sound_speed(scene)))  # fmt: skip
+    check_nozzles(scene)
     est = check_memory(scene, float(target.free_memory), target.name, None if target.is_cpu else host_free_bytes())
     fluid = sample_fluid(scene, container)
     warnings = []

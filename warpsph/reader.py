@@ -408,3 +408,22 @@ def read_manifest(run_dir: Path) -> dict | None:
     if not isinstance(manifest.get("status"), str):
         raise ConfigError(f"{path}: the run's manifest is damaged (no status); rerun with --overwrite")
     return manifest
+
+
+def check_frame(frame: dict, where: str) -> dict:
+    """A stored frame as read back, checked before use: a time, positions (n, 3), finite, and
+    every other per-particle array n rows long."""
+    import numpy as np
+
+    position = np.asarray(frame.get("position", np.zeros((0, 3))))
+    if position.ndim != 2 or position.shape[1] != 3 or not np.isfinite(position).all():
+        raise ConfigError(f"{where}: its positions are not finite (n, 3) numbers; the run is damaged")
+    if not np.isfinite(np.asarray(frame.get("time", np.nan), dtype=float)).all():
+        raise ConfigError(f"{where}: it has no finite time; the run is damaged")
+    rows = {name: len(v) for name, v in frame.items() if np.ndim(v) >= 1}
+    wrong = [name for name, n in rows.items() if n != len(position)]
+    if wrong:
+        raise ConfigError(
+            f"{where}: {wrong[0]} has {rows[wrong[0]]} rows for {len(position)} particles; the run is damaged"
+        )
+    return frame

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from warpsph.errors import ConfigError
-from warpsph.reader import run_scene_file
+from warpsph.reader import check_frame, run_scene_file
 
 
 def stored_formats(run_dir: Path) -> list[str]:
@@ -24,15 +25,27 @@ def stored_formats(run_dir: Path) -> list[str]:
 
 
 def run_frames(run_dir: Path, exclude: str | None = None) -> list[Callable[[], dict[str, np.ndarray]]]:
-    """One loader per stored frame, from the cheapest format the run wrote (not ``exclude``)."""
+    """One loader per stored frame, from the cheapest format the run wrote (not ``exclude``); a
+    file that cannot be read, or a frame whose arrays do not fit together, is a :class:`ConfigError`
+    naming it (:func:`warpsph.reader.check_frame`)."""
     formats = [f for f in stored_formats(run_dir) if f != exclude]
     if not formats:
         raise ConfigError(f"{run_dir}: no stored frames to read (npz, vtu or usd)")
-    if formats[0] == "npz":
+    try:
+        loaders = _loaders(run_dir, formats[0])
+    except Exception as exc:  # the libraries raise many kinds for damaged files
+        raise ConfigError(
+            f"{run_dir}: its {formats[0]} frames cannot be listed ({type(exc).__name__}: {exc}); the run is damaged"
+        ) from None
+    return [functools.partial(_checked, load, f"{run_dir}: {formats[0]} frame {k}") for k, load in enumerate(loaders)]
+
+
+def _loaders(run_dir: Path, fmt: str) -> list[Callable[[], dict[str, np.ndarray]]]:
+    if fmt == "npz":
         from warpsph.io.frames import npz_frames
 
         return npz_frames(run_dir)
-    if formats[0] == "vtu":
+    if fmt == "vtu":
         from warpsph.io.vtk import vtu_frames
 
         return vtu_frames(run_dir)
@@ -40,6 +53,23 @@ def run_frames(run_dir: Path, exclude: str | None = None) -> list[Callable[[], d
 
     usd = run_dir / "fluid.usdc"
     return usd_frames(usd if usd.is_file() else run_dir / "fluid.usda")
+
+
+def _checked(load: Callable[[], dict[str, np.ndarray]], where: str) -> dict[str, np.ndarray]:
+    try:
+        frame = load()
+    except Exception as exc:  # a damaged or missing frame file
+        raise ConfigError(f"{where} cannot be read ({type(exc).__name__}: {exc}); the run is damaged") from None
+    return check_frame(frame, where)
+
+
+def checked_run_frames(run_dir: Path, exclude: str | None = None) -> list[Callable[[], dict[str, np.ndarray]]]:
+    """:func:`run_frames`, each frame read and checked once first: a command that writes from them
+    (export, render) refuses a damaged run before it writes anything."""
+    loaders = run_frames(run_dir, exclude)
+    for load in loaders:
+        load()
+    return loaders
 
 
 def read_run_frames(run_dir: Path, exclude: str | None = None) -> list[dict[str, np.ndarray]]:
@@ -63,7 +93,7 @@ def export_run(run_dir: Path, to: str | None, surface: bool = False) -> int:
         raise ConfigError(f"{run_dir}: --surface without --to: the run stored neither usd nor vtu; pass --to")
     update = {"formats": formats, "surface": (scene.output.surface or Surface()) if surface else None}
     scene = scene.model_copy(update={"output": scene.output.model_copy(update=update)})
-    frames = run_frames(run_dir, exclude=None if surface else to)
+    frames = checked_run_frames(run_dir, exclude=None if surface else to)
     sinks = make_sinks(scene, run_dir)
     for index, load in enumerate(frames):
         frame = with_surface(scene, load()) if surface else load()
