@@ -201,13 +201,13 @@ def close_executor(executor, interrupted: bool = False) -> None:
 
 
 def resumable(out: Path, scene) -> bool:
-    """Whether ``out`` holds a valid checkpoint of this scene (an unfinished run goes on from it;
-    else it starts again)."""
-    from warpsph.checkpoint import latest
+    """Whether ``out`` holds a valid checkpoint of this scene before its end time (an unfinished run
+    goes on from it; else it starts again)."""
     from warpsph.errors import ConfigError
+    from warpsph.preflight import resumable_checkpoint
 
     try:
-        latest(out, scene)
+        resumable_checkpoint(scene, out)
     except ConfigError:
         return False
     return True

@@ -21,7 +21,7 @@ CASES = {
     "too-many-particles": (SCENE.encode(), ["particles.spacing=1.0e-6"], "particles.spacing: 1e-06"),
     "emitter-beyond-memory": (
         SCENE.encode(),
-        ["emitters=[{position: [0.1, 0.1, 0.007], flow_rate: 1.0e6, speed: 1.0, end_time: 1000.0}]"],
+        ["emitters=[{position: [0.1, 0.1, 0.007], flow_rate: 1.0e5, speed: 1.0e5, end_time: 1000.0}]"],
         "emitters.0: flow_rate",
     ),
     "frames-beyond-disk": (SCENE.encode(), ["time.fps=1.0e5", "time.end_time=10"], "time.fps: 100000"),

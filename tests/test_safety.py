@@ -331,6 +331,8 @@ def test_sweeps_of_one_name_from_two_files_do_not_share_a_folder(tmp_path, capsy
 
 
 # -- the preflight --------------------------------------------------------------------------------------
+FAR = [("container.min", 99990, 0, 0), ("container.max", 100000, 0.2, 0.05),
+       ("fluid_blocks.0.min", 99990, 0, 0), ("fluid_blocks.0.max", 99990.1, 0.1, 0.05)]  # fmt: skip
 PREFLIGHT = {
     # class: (--set overrides, what the line names)
     "a block outside the container": (["fluid_blocks.0.min=[0.5, 0, 0]", "fluid_blocks.0.max=[0.6, 0.1, 0.05]"],
@@ -343,8 +345,7 @@ PREFLIGHT = {
     "a clock that cannot reach the end": (["time.max_dt=1.0e-9"], "time.max_dt: the longest step"),
     "a fixed step that cannot either": (["time.dt=1.0e-9", "time.fps=20"], "time.dt: the longest step"),
     "too many frames": (["time.fps=1.0e5", "time.end_time=100"], "frames, more than 1000000"),
-    "a spacing float32 cannot resolve": (["container.min=[99990, 0, 0]", "container.max=[100000, 0.2, 0.05]",
-                                          "fluid_blocks.0.min=[99990, 0, 0]", "fluid_blocks.0.max=[99990.1, 0.1, 0.05]"],
+    "a spacing float32 cannot resolve": ([f"{key}=[{x}, {y}, {z}]" for key, x, y, z in FAR],
                                          "finer than float32 positions resolve"),
     "particles beyond memory": (["particles.spacing=1.0e-5"], "particles.spacing: 1e-05 m gives"),
     "a nozzle wider than memory": (["emitters=[{position: [0.05, 0.1, 0.025], flow_rate: 1.0e3, speed: 1.0e-6, "

@@ -228,6 +228,11 @@ def main(argv: list[str] | None = None) -> int:
     return run(parser(), argv)
 
 
+def one_line(text: str) -> str:
+    """``text`` with its line breaks and other control characters written as escapes."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def run(top: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     """Parse and dispatch; bad input → one line on stderr and exit 2, divergence → exit 3."""
     try:
@@ -241,13 +246,17 @@ def run(top: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
             init_warp()
         return args.func(args)
     except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(str(exc))}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:  # the file system refused a read or a write the checks could not foresee
+        where = exc.filename or "a file"
+        print(f"error: {where}: cannot read or write it ({exc.strerror or exc}); check the path", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SimulationDiverged as exc:
-        print(f"diverged: {exc.criterion}: {exc}", file=sys.stderr)
+        print(f"diverged: {exc.criterion}: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_DIVERGED
     except KeyboardInterrupt as exc:
-        print(f"interrupted: {exc or 'before the first frame was written'}", file=sys.stderr)
+        print(f"interrupted: {one_line(str(exc)) or 'before the first frame was written'}", file=sys.stderr)
         return EXIT_INTERRUPTED
 
 

@@ -281,8 +281,9 @@ class Physics(_Model):
 class Particles(_Model):
     spacing: Annotated[float, Field(ge=1.0e-6, le=100.0)]
     """Particle spacing Δx (m); a particle's mass is ρ0 times its lattice volume."""
-    support_factor: Annotated[float, Field(ge=1.0, le=4.0)] = 2.0
-    """Support radius h = support_factor × spacing (Müller kernels vanish beyond h)."""
+    support_factor: Annotated[float, Field(ge=1.5, le=4.0)] = 2.0
+    """Support radius h = support_factor × spacing (Müller kernels vanish beyond h); at least 1.5,
+    so that a particle's kernel reaches its lattice's 18 nearest neighbours (at 1 its sums are empty)."""
 
     @property
     def support_radius(self) -> float:

@@ -251,6 +251,7 @@ class Plan:
     frames: int
     substeps: int  # at least
     warnings: tuple[str, ...]
+    saved: dict | None = None  # the checkpoint a resumed run goes on from
 
     def summary(self) -> str:
         """What ``validate`` prints: counts and estimates."""
@@ -285,13 +286,30 @@ def preflight(
     check_nozzles(scene)
     est = check_memory(scene, float(target.free_memory), target.name, None if target.is_cpu else host_free_bytes())
     fluid = sample_fluid(scene, container)
-    warnings = []
+    warnings, saved = [], None
     if out_dir is not None:
         paths.check_folder(out_dir, mode, "run")
+        if mode == "resume":
+            saved = resumable_checkpoint(scene, out_dir)
         line = check_disk(scene, out_dir, est.particles, warn_only=low_disk_ok)
         warnings += [line] if line else []
     if scene.output.render is not None:  # no OpenGL: one line before anything is written
         from warpsph.render import check_backend
 
         check_backend()
-    return Plan(name, str(target.name), container, fluid, est, frames, substeps, tuple(warnings))
+    return Plan(name, str(target.name), container, fluid, est, frames, substeps, tuple(warnings), saved)
+
+
+def resumable_checkpoint(scene: Scene, out_dir: Path) -> dict:
+    """The newest checkpoint of the run in ``out_dir`` (checked by :func:`warpsph.checkpoint.latest`),
+    refused when the scene's end time is not after it: a resume continues or extends a run."""
+    from warpsph import checkpoint
+
+    saved = checkpoint.latest(out_dir, scene)
+    reached = saved["meta"]["run"]["times"][-1]
+    if scene.time.end_time <= reached * (1.0 + 1e-9):
+        raise ConfigError(
+            f"time.end_time: {scene.time.end_time:g} s is not after the run's last checkpoint at t = {reached:.6g} s; "
+            f"--resume continues or extends a run: pass --end-time beyond {reached:.6g}"
+        )
+    return saved

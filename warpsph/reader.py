@@ -159,8 +159,9 @@ def _plain(value: Any, where: str, source: str) -> None:
 
 def parse_yaml(text: str, source: str) -> Any:
     """Plain data (mappings, lists, strings, numbers, booleans, None) from a YAML text, bounded."""
-    loader = _BoundedLoader(text)
+    loader = None
     try:
+        loader = _BoundedLoader(text)  # reads the text's first characters already
         node = loader.get_single_node()
         if node is None:
             return None
@@ -175,7 +176,8 @@ def parse_yaml(text: str, source: str) -> Any:
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ConfigError(f"{source}:{where} YAML syntax error: {problem}") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     _plain(data, "", source)
     return data
 

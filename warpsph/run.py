@@ -140,7 +140,7 @@ def run_scene(
 
 def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, mode: Mode, start: float) -> dict:
     """The run itself, in its claimed folder."""
-    saved = checkpoint.latest(out_dir, scene) if mode == "resume" else None
+    saved = plan.saved
     phases: dict = {"setup": 0.0, "simulate": 0.0, "output": 0.0}
     writer = open_writer(scene)  # a writer process imports its libraries while the solver is built
     try:
