@@ -97,7 +97,7 @@ def plausible(draw, value):
     if isinstance(value, list) and value and all(isinstance(v, int | float) for v in value):
         k = draw(st.integers(0, len(value) - 1))
         return [plausible(draw, v) if i == k else v for i, v in enumerate(value)]
-    return draw(VALUES)
+    return copy.deepcopy(draw(VALUES))
 
 
 @st.composite
@@ -124,7 +124,7 @@ def mutated(draw, most: int = 3) -> tuple[str, str]:
         elif kind == "plausible":
             node[last] = plausible(draw, node[last])
         else:
-            node[last] = draw(VALUES)
+            node[last] = copy.deepcopy(draw(VALUES))  # the lists among them are shared constants
     text = yaml.safe_dump(data, allow_unicode=True, sort_keys=False, width=10**6)
     if duplicate is not None:  # the same top-level key written twice
         text += f"{duplicate}: {yaml.safe_dump(data.get(duplicate), default_flow_style=True, width=10**6).strip()}\n"
@@ -287,7 +287,8 @@ def test_the_command_line_is_valid_or_one_line(sandbox_factory, sets, device, en
     args += [f"--device={device}"] if device is not None else ["--device=cpu"]
     args += [f"--end-time={end_time}"] if end_time is not None else ["--end-time=0.002"]
     box.call(args, bound_s=120)
-    assert not box.outside_writes({box.root / "outputs", box.root / "/tmp"})
+    roots = [str(v).strip().split("/")[0] for k, v in sets if k == "output.directory"]  # an output root named
+    assert not box.outside_writes({box.root / "outputs", *(box.root / r for r in roots if r)})
 
 
 DAMAGE = st.sampled_from(["truncate", "flip", "empty", "delete", "garbage"])
