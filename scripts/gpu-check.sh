@@ -17,4 +17,4 @@ s = build_solver(load_scene("configs/candy_ocean.yaml", ["output.render=null", "
 t0 = time.perf_counter(); s.advance_to(0.6); el = time.perf_counter() - t0
 print("cuda:0 candy ocean (emitter)", f"{s.count} particles, steps {s.steps} wall {el:.2f} s", flush=True)
 PY
-python pipelines/bench_wcsph.py --device cuda:0 --sizes "$@" --substeps 128 --out "${OUT:-outputs}/bench"
+python -m benchmarks.bench_wcsph --device cuda:0 --sizes "$@" --substeps 128 --out "${OUT:-outputs}/bench"

@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipelines.batch import run_batch
-from pipelines.cli import main
+from warpsph.batch import run_batch
+from warpsph.cli import main
 from warpsph.io.export import read_run_frames
 
 ROOT = Path(__file__).parents[1]
@@ -93,7 +93,7 @@ def test_ctrl_c_stops_the_batch_cleanly_and_resume_runs_the_rest(tmp_path):
 
     path = sweep_file(tmp_path, "zip: {physics.viscosity: [0.0, 0.001, 0.002]}\n")
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "pipelines.cli", "batch", str(path), "--out", str(out), "--quiet"]
+    cmd = [sys.executable, "-m", "warpsph.cli", "batch", str(path), "--out", str(out), "--quiet"]
     # SIGINT back to its default in the child: a shell running the tests in the background ignores it
     restore = functools.partial(signal.signal, signal.SIGINT, signal.SIG_DFL)
     child = subprocess.Popen(cmd, cwd=ROOT, stderr=subprocess.PIPE, text=True, start_new_session=True,

@@ -1,13 +1,13 @@
-"""The benchmarks simulate what they time (not how fast: speed is measured in pipelines/)."""
+"""The benchmarks simulate what they time (not how fast: speed is measured in benchmarks/)."""
 
 import collections
 
 import numpy as np
 import warp as wp
 
-from pipelines import bench_list_builds, bench_reductions
-from pipelines.bench_wcsph import bench_size, cube_scene
-from pipelines.profile_substep import host_timed_launches
+from benchmarks import bench_list_builds, bench_reductions
+from benchmarks.bench_wcsph import bench_size, cube_scene
+from benchmarks.profile_substep import host_timed_launches
 from warpsph.run import build_solver
 
 

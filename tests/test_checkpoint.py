@@ -105,7 +105,7 @@ def test_bad_checkpoints_are_refused_with_one_line(scene, tmp_path, capsys, dama
 
 def test_a_batch_resumes_an_unfinished_run_from_its_checkpoint(scene, tmp_path):
     """An unfinished run (here: stopped at 0.06 s of 0.1 s) goes on from its checkpoint."""
-    from pipelines.batch import run_one
+    from warpsph.batch import run_one
     from warpsph.reader import load_scene
 
     run = tmp_path / "run"

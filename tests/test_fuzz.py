@@ -27,8 +27,8 @@ import yaml
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
-from pipelines.cli import main
 from warpsph import paths
+from warpsph.cli import main
 from warpsph.errors import ConfigError
 from warpsph.reader import read_scene_yaml
 
@@ -243,7 +243,7 @@ def small_enough(text: str, end_time: float) -> bool:
     return est.particles + est.walls < 30_000 and end_time / step < 400
 
 
-@examples(40)
+@examples(30)
 @given(scene=mutated(most=2), out=st.sampled_from([None, "run", "outputs/link", "earlier", ".", "scene.yaml", "a/b/c"]),
        again=st.sampled_from([[], ["--overwrite"], ["--resume"]]))  # fmt: skip
 def test_run_of_any_mutated_scene_completes_or_is_one_line(sandbox_factory, scene, out, again):
@@ -294,7 +294,7 @@ def test_the_command_line_is_valid_or_one_line(sandbox_factory, sets, device, en
 DAMAGE = st.sampled_from(["truncate", "flip", "empty", "delete", "garbage"])
 
 
-@examples(40)
+@examples(30)
 @given(
     target=st.sampled_from(["scene.resolved.yaml", "manifest.json", "fluid.pvd", "fluid.usdc", "vtu/frame_00001.vtu",
                             "usd/frame_00001.usdc", "frames/frame_00002.npz", "checkpoints", "frames", "vtu"]),

@@ -1,4 +1,4 @@
-"""pipelines/measure_peer.py on synthetic SPlisHSPlasH-like run directories whose answers are known.
+"""benchmarks/measure_peer.py on synthetic SPlisHSPlasH-like run directories whose answers are known.
 
 Each directory is laid out as SPlisHSPlasH leaves it: ``vtk/ParticleData_Fluid_K.vtk`` (legacy VTK 4.x,
 binary, points with vertex cells and FIELD arrays named as its exporter names them) and a
@@ -13,7 +13,7 @@ import meshio
 import numpy as np
 import pytest
 
-from pipelines import measure_peer
+from benchmarks import measure_peer
 from warpsph.reference import MARTIN_MOYCE_FRONT, MARTIN_MOYCE_HEIGHT
 
 RHO0, G = 1000.0, 9.81

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipelines.cli import main
 from warpsph import paths
+from warpsph.cli import main
 
 ROOT = Path(__file__).parents[1]
 TANK = (ROOT / "configs" / "hydrostatic.yaml").read_text()
@@ -81,6 +81,16 @@ READER = {
     "range: a negative seed": (TANK, ["seed=-1"], "seed: -1 is out of range"),
     "range: a huge integer": (TANK, ["output.checkpoint={every_frames: 100000000000000000000000}"], "every_frames"),
     "names: '..'": (TANK, ["name=.."], "name: '..' is not a name"),
+    "ignored: a clamp DFSPH has no use for": (
+        TANK,
+        ["physics.solver=dfsph", "physics.density=summation", "physics.clamp_negative_pressure=false"],
+        "clamp_negative_pressure",
+    ),
+    "ignored: an open top on a mesh": (
+        TANK,
+        [f"container={{type: mesh, path: {ROOT}/configs/meshes/tank.obj, open_top: true}}"],
+        "container.mesh: open_top: a mesh container",
+    ),
     "names: a separator": (TANK, ["name=a/b"], "name: 'a/b' is not a name"),
     "extends: itself": ("extends: scene.yaml\n" + TANK, [], "extends itself"),
     "extends: not a file name": ("extends: [1]\n" + TANK, [], "is not a file name"),
@@ -210,7 +220,7 @@ def test_a_run_folders_own_files_are_checked_before_use(case, finished, tmp_path
         elif command == "resume":
             refused(["run", "--resume", str(run), "--quiet", "--end-time", "0.05"], capsys, says)
         else:
-            from pipelines.batch import completed
+            from warpsph.batch import completed
 
             assert completed(run, {}) is None  # a damaged manifest: the run is done again
     assert tree(run) == before
@@ -299,7 +309,7 @@ def test_the_resolver_refuses_every_class_with_one_line(case, tmp_path, capsys, 
 def test_of_two_concurrent_runs_into_one_folder_the_second_refuses(tmp_path):
     (tmp_path / "tank.yaml").write_text(TANK)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, "-m", "pipelines.cli", "run", "tank.yaml", "--out", "run", "--device", "cpu", "--quiet"]
+    cmd = [sys.executable, "-m", "warpsph.cli", "run", "tank.yaml", "--out", "run", "--device", "cpu", "--quiet"]
     first = subprocess.Popen([*cmd, "--end-time", "0.5"], cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not (tmp_path / "run" / "scene.resolved.yaml").exists():
@@ -414,7 +424,7 @@ def test_ctrl_c_says_where_the_run_stopped_and_the_resume_repeats_the_uninterrup
     )
     assert main(["run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "full"), "--quiet"]) == 0
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, "-m", "pipelines.cli", "run", str(tmp_path / "s.yaml"), "--out", "cut", "--quiet"]
+    cmd = [sys.executable, "-m", "warpsph.cli", "run", str(tmp_path / "s.yaml"), "--out", "cut", "--quiet"]
     process = subprocess.Popen(cmd, cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not (tmp_path / "cut" / "checkpoints" / "checkpoint_00002.npz").exists():
@@ -432,3 +442,16 @@ def test_ctrl_c_says_where_the_run_stopped_and_the_resume_repeats_the_uninterrup
     assert len(full) == len(cut) == 5
     for (ta, xa, va), (tb, xb, vb) in zip(full, cut):
         assert ta == tb and np.array_equal(xa, xb) and np.array_equal(va, vb)
+
+
+def test_the_scene_format_reference_is_current_and_describes_every_key():
+    """docs/scene-format.md is what ``warpsph schema --markdown`` writes, and no key is left without
+    a description."""
+    from warpsph.scene_format import scene_reference
+
+    text = scene_reference()
+    assert (ROOT / "docs" / "scene-format.md").read_text() == text, (
+        "run: warpsph schema --markdown > docs/scene-format.md"
+    )
+    rows = [line for line in text.splitlines() if line.startswith("| `")]
+    assert len(rows) >= 144 and all(not line.rstrip().endswith("|  |") for line in rows)

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipelines.study_stability import run_suite
 from warpsph.io.export import read_run_frames, stored_formats
 from warpsph.reader import load_scene
 from warpsph.run import build_solver
+from warpsph.studies.stability import run_suite
 
 ROOT = Path(__file__).parents[1]
 SUITE = ROOT / "configs" / "stress" / "suite.yaml"

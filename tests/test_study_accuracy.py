@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from pipelines.study_accuracy import run_study
+from warpsph.studies.accuracy import run_study
 
 ROOT = Path(__file__).parents[1]
 
@@ -65,8 +65,8 @@ vary:  # a slab three particles thick: the block's and the container's depth var
 
 
 def test_lists_of_a_study_that_vary_together_must_have_the_same_length(tmp_path):
-    from pipelines.study_accuracy import load_study
     from warpsph.errors import ConfigError
+    from warpsph.studies.accuracy import load_study
 
     study = write(
         tmp_path,

@@ -27,15 +27,18 @@ NAME_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}$"
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
 
 
 class FluidBlock(_Model):
     """An axis-aligned box [min, max] (m) filled with fluid particles on a cubic lattice."""
 
     min: Vec3
+    """Lower corner (m)."""
     max: Vec3
+    """Upper corner (m)."""
     velocity: Vec3 = (0.0, 0.0, 0.0)
+    """Initial velocity of every particle (m/s)."""
     jitter: Annotated[float, Field(ge=0.0, le=0.5)] = 0.0
     """Random displacement of each particle, as a fraction of the spacing (0 = perfect lattice)."""
     hydrostatic: bool = False
@@ -60,9 +63,13 @@ class Gate(_Model):
     treats a gate as a wall at rest."""
 
     min: Vec3
+    """Lower corner of the plate (m)."""
     max: Vec3
+    """Upper corner of the plate (m)."""
     velocity: Vec3
+    """Velocity of the plate once it moves (m/s)."""
     start_time: Duration = 0.0
+    """When the plate starts to move (s)."""
 
     @model_validator(mode="after")
     def _ordered(self) -> Gate:
@@ -75,9 +82,11 @@ class Placement(_Model):
     """Where a container's local frame sits in the world: x_world = position + R · (scale · x_local)."""
 
     position: Vec3 = (0.0, 0.0, 0.0)
+    """Where the local origin sits in the world (m)."""
     rotation_deg: Vec3 = (0.0, 0.0, 0.0)
     """Rotations about the world x, then y, then z axis (degrees); e.g. [0, 0, 12] tilts by 12°."""
     scale: Annotated[float, Field(ge=1.0e-6, le=1.0e6)] = 1.0
+    """Uniform scale of the local frame (dimensionless)."""
     open_top: bool = False
     """No wall across the top (local +y) of the shape: an open tank or a bottle's mouth."""
 
@@ -86,8 +95,11 @@ class BoxContainer(Placement):
     """A box [min, max] (m, local frame) whose walls are sampled with boundary particles."""
 
     type: Literal["box"] = "box"
+    """A box."""
     min: Vec3
+    """Lower inner corner (m, local frame)."""
     max: Vec3
+    """Upper inner corner (m, local frame)."""
 
     @model_validator(mode="after")
     def _ordered(self) -> BoxContainer:
@@ -100,35 +112,50 @@ class CylinderContainer(Placement):
     """Upright cylinder, axis local y, base at y = 0."""
 
     type: Literal["cylinder"]
+    """An upright cylinder."""
     radius: Length
+    """Inner radius (m)."""
     height: Length
+    """Inner height (m)."""
 
 
 class CapsuleContainer(Placement):
     """Cylinder of the given straight height with hemispherical ends, lowest point at y = 0."""
 
     type: Literal["capsule"]
+    """A capsule."""
     radius: Length
+    """Inner radius of the cylinder and its hemispheres (m)."""
     height: Length
+    """Height of the straight part (m)."""
 
 
 class SphereContainer(Placement):
     """Sphere with its lowest point at y = 0."""
 
     type: Literal["sphere"]
+    """A sphere."""
     radius: Length
+    """Inner radius (m)."""
 
 
 class BottleContainer(Placement):
     """Body (cylinder), shoulder (cone), neck (cylinder) and an open mouth, bottom at y = 0."""
 
     type: Literal["bottle"]
+    """A bottle."""
     body_radius: Length
+    """Inner radius of the body (m)."""
     body_height: Length
+    """Height of the body (m)."""
     shoulder_height: Length
+    """Height of the cone from the body to the neck (m)."""
     neck_radius: Length
+    """Inner radius of the neck (m); smaller than body_radius."""
     neck_height: Length
+    """Height of the neck (m)."""
     open_top: bool = True
+    """The mouth is open (a bottle's default)."""
 
     @model_validator(mode="after")
     def _neck(self) -> BottleContainer:
@@ -141,6 +168,7 @@ class MeshContainer(Placement):
     """A closed triangle mesh (OBJ, STL, PLY, … read by meshio); the fluid lives inside it."""
 
     type: Literal["mesh"]
+    """A triangle mesh from a file."""
     path: str
     """Mesh file; a relative path is relative to the scene file."""
 
@@ -155,6 +183,12 @@ class MeshContainer(Placement):
 
         read_mesh(str(path.resolve()))  # a bad file is reported now, before anything runs
         return str(path.resolve())
+
+    @model_validator(mode="after")
+    def _closed(self) -> MeshContainer:
+        if self.open_top:
+            raise ValueError("open_top: a mesh container is the inside of its closed mesh; remove open_top")
+        return self
 
 
 Container = Annotated[
@@ -173,12 +207,15 @@ class Emitter(_Model):
     position: Vec3
     """Centre of the nozzle opening (m)."""
     direction: Vec3 = (0.0, -1.0, 0.0)
+    """Direction of the jet (any length but zero)."""
     flow_rate: Annotated[float, Field(ge=1.0e-15, le=1.0e6)]
     """Q (m³/s)."""
     speed: Annotated[float, Field(ge=1.0e-6, le=COORDINATE)]
     """Exit speed (m/s)."""
     start_time: Duration = 0.0
+    """When the nozzle opens (s)."""
     end_time: Annotated[float, Field(gt=0.0, le=1.0e6)]
+    """When the nozzle closes (s)."""
 
     @model_validator(mode="after")
     def _window(self) -> Emitter:
@@ -193,16 +230,20 @@ class TaitEOS(_Model):
     """Tait equation p = B((ρ/ρ0)^γ − 1), B = ρ0 c²/γ (Becker & Teschner 2007, eq. 6)."""
 
     type: Literal["tait"] = "tait"
+    """The Tait equation of state."""
     speed_of_sound: Annotated[float, Field(ge=1.0e-3, le=1.0e5)] = 20.0
     """c (m/s); take about 10× the largest expected flow speed (density error ~ (v/c)² ≈ 1 %)."""
     gamma: Annotated[float, Field(ge=1.0, le=20.0)] = 7.0
+    """γ (dimensionless): 7 for water."""
 
 
 class LinearEOS(_Model):
     """Müller et al. 2003 eq. 12: p = k(ρ − ρ0), k in Pa·m³/kg (= m²/s², a squared sound speed)."""
 
     type: Literal["linear"] = "linear"
+    """The linear equation of state."""
     stiffness: Annotated[float, Field(ge=1.0e-6, le=1.0e12)] = 400.0
+    """k (Pa·m³/kg = m²/s²)."""
 
 
 class SurfaceTension(_Model):
@@ -213,6 +254,7 @@ class SurfaceTension(_Model):
     surface_threshold: Annotated[float, Field(ge=0.0, le=1.0e3)] = 0.3
     """Wang 2023: surface tension acts on particle i only where |n_i| > l (l = 0.3 in the paper)."""
     surface_only: bool = True
+    """Apply it only to surface particles (|n_i| > surface_threshold), as Wang 2023 does."""
 
 
 class DFSPHSolve(_Model):
@@ -228,7 +270,9 @@ class DFSPHSolve(_Model):
     max_iterations: Annotated[int, Field(ge=1, le=100_000)] = 100
     """Most constant-density iterations per step; a step that needs more is counted and warned about."""
     divergence_min_iterations: Annotated[int, Field(ge=1, le=100_000)] = 1
+    """Fewest divergence-free iterations per step."""
     divergence_max_iterations: Annotated[int, Field(ge=1, le=100_000)] = 100
+    """Most divergence-free iterations per step."""
     warm_start: Annotated[float, Field(ge=0.0, le=1.0)] = 0.5
     """Each solve starts from this fraction of the last step's κ: 0.5 as SPlisHSPlasH; 1.0 takes
     about a third of the iterations in a dam break, with the same front, but lets the solves'
@@ -257,9 +301,11 @@ class Physics(_Model):
     speed) or divergence-free SPH (Bender & Koschier 2015, 2017: pressure solved for a constant
     density and a divergence-free velocity; the step bound by the flow speed)."""
     dfsph: DFSPHSolve = DFSPHSolve()
+    """When DFSPH's solves stop (``solver: dfsph`` only)."""
     rest_density: Annotated[float, Field(ge=1.0e-3, le=1.0e5)] = 1000.0
     """ρ0 (kg/m³)."""
     eos: Annotated[TaitEOS | LinearEOS, Field(discriminator="type")] = TaitEOS()
+    """The equation of state of WCSPH (``type: tait`` or ``linear``)."""
     viscosity: Annotated[float, Field(ge=0.0, le=1.0e9)] = 0.0
     """Dynamic viscosity μ (Pa·s) of the Müller et al. 2003 viscosity force (eq. 14)."""
     artificial_viscosity: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0
@@ -268,7 +314,9 @@ class Physics(_Model):
     """Friction of the container walls (Akinci et al. 2012 eq. 11): Monaghan's α between a fluid
     particle and the wall particles, which are at rest; 0 = free slip."""
     surface_tension: SurfaceTension | None = None
+    """Akinci et al. 2013 surface tension; none when absent (no normals are computed or stored)."""
     gravity: Vec3 = (0.0, -9.81, 0.0)
+    """Gravitational acceleration (m/s²); y is up."""
     gravity_ramp_time: Duration = 0.0
     """Switch gravity on smoothly over this time (s), as Adami et al. 2012 do for a tank at rest."""
     density: Literal["summation", "continuity"] = "summation"
@@ -326,6 +374,7 @@ class Color(_Model):
     """The paper's HSV colouring (Wang 2023, Algorithm 1)."""
 
     space: Literal["velocity", "position"] = "velocity"
+    """Colour by velocity or by position, projected on x–y (Wang 2023, Algorithm 1)."""
     scale: Annotated[float, Field(ge=1.0e-9, le=1.0e9)] | Literal["auto"] = 1.0
     """Magnitude (m/s, or m for position) that maps to full saturation; ``auto`` fixes it from the
     scene before the run (:func:`warpsph.color.color_scale`: the free-fall speed of the fluid's drop,
@@ -364,8 +413,11 @@ class Surface(_Model):
 
 class Camera(_Model):
     position: Vec3
+    """Where the camera is (m)."""
     focal_point: Vec3
+    """Where it looks (m)."""
     up: Vec3 = (0.0, 1.0, 0.0)
+    """Its up direction."""
     view_angle: Annotated[float, Field(gt=0.0, lt=180.0)] = 30.0
     """Vertical field of view (degrees)."""
 
@@ -374,6 +426,7 @@ class Render(_Model):
     """Off-screen pictures of the run: ``png/frame_NNNNN.png`` for every frame, ``movie.mp4``."""
 
     mp4: bool = True
+    """Also write ``movie.mp4`` (H.264) at the end."""
     size: tuple[
         Annotated[int, Field(ge=16, le=16384, multiple_of=2)], Annotated[int, Field(ge=16, le=16384, multiple_of=2)]
     ] = (
@@ -384,6 +437,7 @@ class Render(_Model):
     fps: Annotated[float, Field(ge=1.0e-3, le=1000.0)] | None = None
     """Movie frame rate; default the scene's output fps (real time)."""
     color: Literal["velocity", "position", "speed", "density", "pressure"] = "velocity"
+    """Colour by the paper's HSV mapping of velocity or position, or by a scalar through a colour map."""
     style: Literal["particles", "surface"] = "particles"
     """Shaded spheres, or the reconstructed surface (``output.surface``'s settings, else the
     defaults) shaded smoothly with the colours interpolated to its vertices."""
@@ -398,7 +452,9 @@ class Checkpoint(_Model):
     ``warpsph run --resume RUN_DIR`` continues a killed run or extends a finished one."""
 
     every_frames: Count = 10
+    """A checkpoint every this many frames, and at the last."""
     keep: Annotated[int, Field(ge=1, le=1000)] = 2
+    """How many of the newest checkpoints are kept."""
 
 
 class Output(_Model):
@@ -410,13 +466,16 @@ class Output(_Model):
     fields: tuple[Literal["velocity", "density", "pressure", "speed", "color"], ...] = ("velocity", "color")
     """Per-particle fields stored with each frame besides position and id; only these are computed."""
     usd: UsdOptions = UsdOptions()
+    """USD options."""
     vtu: VtuOptions = VtuOptions()
+    """VTU options."""
     render: Render | None = None
     """Render while the run goes (PNG per frame, MP4 at the end); ``warpsph render`` does it after."""
     surface: Surface | None = None
     """Reconstruct the fluid's surface each frame and write it with the formats usd and vtu
     (``warpsph export RUN_DIR --surface`` does it after)."""
     checkpoint: Checkpoint | None = None
+    """Checkpoints, so that the run can be resumed; none when absent."""
 
     @field_validator("directory")
     @classmethod
@@ -431,25 +490,39 @@ class Output(_Model):
 
 
 class Scene(_Model):
+    """A scene file: what fluid, in what container, under what physics, for how long, written how."""
+
     name: Annotated[str, Field(pattern=NAME_PATTERN)]
+    """The run's name: its folder under ``output.directory``."""
     device: Annotated[str, Field(pattern=r"^(auto|cpu|cuda(:[0-9]+)?)$")] = "auto"
     """Warp device: ``auto`` (first GPU if any, else CPU), ``cpu`` or ``cuda:N``."""
     particles: Particles
+    """Spacing and support radius."""
     fluid_blocks: list[FluidBlock] = []
+    """Boxes filled with fluid at the start."""
     emitters: list[Emitter] = []
+    """Nozzles that pour fluid during the run."""
     container: Container | None = None
+    """The walls that hold the fluid; none: the fluid is unbounded."""
     gates: list[Gate] = []
+    """Plates of wall particles that hold the fluid, then move (needs a container)."""
     periodic: tuple[Literal["x", "y", "z"], ...] = ()
     """Axes along which the box container repeats: its walls across them are left out, and a
     particle leaving through one face enters through the other (e.g. ``[z]`` for a quasi-2-D slab,
     without the front and back walls that slow it). The box must be axis-aligned and a whole
     number of particle spacings long along them."""
     physics: Physics = Physics()
+    """Pressure scheme, fluid and forces."""
     time: Time
+    """Simulated time, time step and frames."""
     color: Color | None = Color()
+    """The particles' colours; none: no colours."""
     output: Output = Output()
+    """What the run writes, and where."""
     monitor: Monitor = Monitor()
+    """When a run counts as diverged."""
     seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
+    """Seed of the random jitter of fluid blocks."""
 
     @model_validator(mode="after")
     def _consistent(self) -> Scene:
@@ -471,6 +544,11 @@ class Scene(_Model):
         if self.time.cfl >= self.monitor.max_courant:
             raise ValueError(
                 f"time.cfl {self.time.cfl:g} must be below monitor.max_courant {self.monitor.max_courant:g}"
+            )
+        if self.physics.solver == "dfsph" and not self.physics.clamp_negative_pressure:
+            raise ValueError(
+                "physics.clamp_negative_pressure: DFSPH's solves keep the pressure at or above 0 whatever it says; "
+                "remove the key"
             )
         if self.physics.solver == "dfsph" and self.physics.density != "summation":
             raise ValueError(

@@ -119,7 +119,7 @@ def wall_functions(kind: int | None = None) -> tuple[wp.Function, wp.Function, w
     run time). A pass over every particle that carries the other kinds' code pays for it: at 1e6
     particles in a box the integration took 0.073 ms with the mesh query and polygon loop compiled
     in, 0.027 ms compiled for the box alone (H200; 0.022 ms with no keep-inside, H100;
-    ``pipelines/profile_substep.py``)."""
+    ``benchmarks/profile_substep.py``)."""
     distance = container_distance if kind is None else DISTANCES[kind]
 
     @wp.func

@@ -101,9 +101,7 @@ def fluid_neighbor(nbrs: Neighbors, i: int, s: int):
 def fluid_neighbor_pair(nbrs: Neighbors, i: int, s: int, count: int):
     """Row i's fluid neighbours s and s + 1 of its ``count``, and the second's weight: 1, or 0 past
     the row's end, where the second is the first again. A pass that reads both neighbours' fields
-    before using either keeps two neighbours' loads in flight a thread: on an H100 a density pass
-    over the lists took 17–22 % less time at 1e6–1e7 particles
-    (``pipelines/bench_neighbour_passes.py``)."""
+    before using either keeps two neighbours' loads in flight a thread (``benchmarks/README.md``)."""
     return fluid_neighbor(nbrs, i, s), fluid_neighbor(nbrs, i, wp.min(s + 1, count - 1)), float(s + 1 < count)
 
 

@@ -130,7 +130,7 @@ def record_block_max(stats: wp.array(dtype=float), slot: int, value: float, i: i
     """:func:`record_max` of the largest value of thread i's block: a tile maximum over the block,
     then one atomic a block. For a short pass whose threads all reach the atomic at once (the
     integration): there, one address taking every thread's compare-and-swap loop cost 0.125 ms at
-    1e6 particles on an H200, against 0.004 ms this way (``pipelines/bench_reductions.py``). In a
+    1e6 particles on an H200, against 0.004 ms this way (``benchmarks/bench_reductions.py``). In a
     neighbour loop the block's wait for its slowest thread cost more than it saved (the box's
     accelerations, 0.40 → 0.44 ms). Every thread of the block must call it (launch over
     :func:`whole_blocks`, a thread past the count passing 0); on the CPU a block is one thread."""

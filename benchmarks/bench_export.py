@@ -7,7 +7,7 @@ WCSPH). Reported per size: wall times, the main thread's per-frame cost (deviceâ
 colour, hand-off), the writer's busy time per sink, the wait for the last frames at the end (a
 fixed cost of a run, whatever its length), and the export share (wall_with âˆ’ wall_without) / wall_with.
 
-    python pipelines/bench_export.py --device cuda:0 --sizes 100000 1000000 --frames 30 --vtu-compression zlib none
+    python -m benchmarks.bench_export --device cuda:0 --sizes 100000 1000000 --frames 30 --vtu-compression zlib none
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import warp as wp
 
-from pipelines.report import write_report
+from benchmarks.report import write_report
 from warpsph.reader import scene_from_dict
 from warpsph.run import run_scene
 

@@ -9,8 +9,8 @@ The simulation runs on ``--device`` (a GPU: the share a GPU run's writer spends 
 the reconstruction always on the CPU (splashsurf). Reported: the devices, particles, vertices and
 triangles of the mesh, s per reconstruction, s per simulated frame and the ratio.
 
-    python pipelines/bench_surface.py --sizes 10000 100000 1000000 --simulate-up-to 100000
-    python pipelines/bench_surface.py --device cuda:0 --sizes 100000 1000000 --simulate-up-to 1000000
+    python -m benchmarks.bench_surface --sizes 10000 100000 1000000 --simulate-up-to 100000
+    python -m benchmarks.bench_surface --device cuda:0 --sizes 100000 1000000 --simulate-up-to 1000000
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import time
 
 import warp as wp
 
-from pipelines.report import write_report
+from benchmarks.report import write_report
 from warpsph.reader import scene_from_dict
 from warpsph.run import build_solver, frame_fields
 from warpsph.surface import with_surface

@@ -1,6 +1,6 @@
 """Stability suite and map: run stiff and extreme cases and check each ends as it should.
 
-Both run through the batch executors (``pipelines/batch.py``: in-process, a process pool or dask),
+Both run through the batch executors (``warpsph/batch.py``: in-process, a process pool or dask),
 one task per case, so a crash of one case is its outcome and the others go on. ``run_suite`` runs
 every case of ``configs/stress/suite.yaml`` and writes ``stability.csv`` (case, expected, outcome,
 exit_code, criterion, steps, wall_time_s). A case whose overrides make an invalid scene is
@@ -19,7 +19,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from pipelines.batch import execute
+from warpsph.batch import execute
 from warpsph.config import NAME_PATTERN
 from warpsph.errors import ConfigError
 from warpsph.paths import Mode, claim_group

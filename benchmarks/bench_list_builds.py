@@ -7,7 +7,7 @@ the lists rebuilt every c substeps, c = 1, 2, 4, … 64: on a GPU as the driver'
 (1 − 1/64) for t_c the time a substep at cadence c. Only timing: a long cadence may use stale
 lists here, which a run would redo.
 
-    python pipelines/bench_list_builds.py --device cuda:0 --side 100
+    python -m benchmarks.bench_list_builds --device cuda:0 --side 100
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ import time
 
 import warp as wp
 
-from pipelines.bench_wcsph import cube_scene
-from pipelines.report import write_report
+from benchmarks.bench_wcsph import cube_scene
+from benchmarks.report import write_report
 from warpsph.core.driver import MAX_CHUNK
 from warpsph.run import build_solver
 

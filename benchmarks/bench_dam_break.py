@@ -5,8 +5,8 @@ spacings deep and periodic across it (about 1 M particles at the defaults; DFSPH
 hydrostatic pressure), run to ``--end-time``
 in frames of 1/60 s after a first frame that compiles the kernels and captures the graphs:
 
-    python pipelines/bench_dam_break.py --device cuda:0 --resolution 100 --depth 50
-    python pipelines/bench_dam_break.py --solvers dfsph --set physics.dfsph.warm_start=1.0
+    python -m benchmarks.bench_dam_break --device cuda:0 --resolution 100 --depth 50
+    python -m benchmarks.bench_dam_break --solvers dfsph --set physics.dfsph.warm_start=1.0
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@ write in the writer's place), beside the time of the substeps between two checkp
 default interval (``output.checkpoint.every_frames`` = 10 frames of 1/30 s), for the benchmark's
 cube in a box:
 
-    python pipelines/bench_checkpoint.py --device cuda:0 --sides 46 100
+    python -m benchmarks.bench_checkpoint --device cuda:0 --sides 46 100
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import warp as wp
 
-from pipelines.bench_wcsph import cube_scene
+from benchmarks.bench_wcsph import cube_scene
 from warpsph import checkpoint
 from warpsph.config import Checkpoint
 from warpsph.monitor import HealthMonitor

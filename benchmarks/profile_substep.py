@@ -1,7 +1,7 @@
 """Where a substep's time goes: GPU time per kernel (Warp's CUDA activity timing) or host time per
 launch on the CPU, over a chunk of substeps of the benchmark's cube in a box.
 
-    python pipelines/profile_substep.py --device cuda:0 --side 159
+    python -m benchmarks.profile_substep --device cuda:0 --side 159
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import time
 
 import warp as wp
 
-from pipelines.bench_wcsph import cube_scene
+from benchmarks.bench_wcsph import cube_scene
 from warpsph.run import build_solver
 
 

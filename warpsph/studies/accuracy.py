@@ -131,7 +131,7 @@ def run_study(
 
 
 def _measure_study(path, study, specs, out, key, workers, dask, progress, mode) -> list[dict]:
-    from pipelines.batch import completed, execute
+    from warpsph.batch import completed, execute
 
     done = {s["id"]: m for s in specs if mode == "resume" and (m := completed(Path(s["out"]), s["scene"]))}
     todo = [s for s in specs if s["id"] not in done]

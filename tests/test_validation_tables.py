@@ -1,4 +1,4 @@
-"""The README's accuracy tables are copies of committed study files: each number must match."""
+"""The accuracy tables of docs/validation.md are copies of committed study files: each number must match."""
 
 import csv
 import re
@@ -8,7 +8,7 @@ ROOT = Path(__file__).parents[1]
 
 
 def readme_rows(header_start: str) -> list[list[str]]:
-    lines = (ROOT / "README.md").read_text().splitlines()
+    lines = (ROOT / "docs" / "validation.md").read_text().splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith(header_start))
     rows = []
     for line in lines[start + 2 :]:

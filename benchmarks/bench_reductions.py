@@ -7,7 +7,7 @@ This times, per N: a pass that only writes its value (the floor), that pass plus
 maximum, plus the maximum into stripes on separate cache lines reduced by one thread after, and
 plus a block-wide tile maximum with one atomic a block.
 
-    python pipelines/bench_reductions.py --device cuda:0 --sizes 100000 1000000 10000000
+    python -m benchmarks.bench_reductions --device cuda:0 --sizes 100000 1000000 10000000
 """
 
 from __future__ import annotations

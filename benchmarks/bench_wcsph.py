@@ -7,7 +7,7 @@ Per size it prints device, particles, mean neighbours within h, ms per substep, 
 particle-substeps per second and the ratio (ours / reference time), for warpsph without walls
 (like for like), inside a box of boundary particles, and with Akinci surface tension switched on.
 
-    python pipelines/bench_wcsph.py --device cuda:0 --sizes 80 127 159
+    python -m benchmarks.bench_wcsph --device cuda:0 --sizes 80 127 159
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ mapping, is rendered repeatedly by :class:`warpsph.render.Renderer` (sphere spri
 splats above a million particles). Reported: device, OpenGL renderer string, particles, ms to
 render a frame and ms to encode it as PNG, after one warm-up frame.
 
-    python pipelines/bench_render.py --sizes 10000 100000 1000000 --size 1280x720
+    python -m benchmarks.bench_render --sizes 10000 100000 1000000 --size 1280x720
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
-from pipelines.report import write_report
+from benchmarks.report import write_report
 from warpsph.cli import parse_size
 from warpsph.config import Render
 from warpsph.reader import scene_from_dict
