@@ -12,7 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from warpsph import paths
 from warpsph.cli import main
+from warpsph.errors import ConfigError
 
 ROOT = Path(__file__).parents[1]
 SCENE = f"""
@@ -60,6 +62,15 @@ def test_killed_run_resumes_to_the_same_state_bit_for_bit(scene, tmp_path):
         time.sleep(0.01)
     process.send_signal(signal.SIGKILL)
     process.wait()
+    # its writer process goes on writing the frames it was sent, and holds the folder's lock until then
+    deadline = time.monotonic() + 120
+    while True:
+        try:
+            paths.lock(killed, "test").release()
+            break
+        except ConfigError:
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
     assert main(["run", "--resume", str(killed), "--quiet"]) == 0
     t_full, x_full, v_full = last_frame(full)
     t_res, x_res, v_res = last_frame(killed)

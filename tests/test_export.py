@@ -170,7 +170,7 @@ def test_disk_full_while_writing_is_exit_2(tmp_path, monkeypatch, capsys):
     from warpsph.io.writer import NoWriter, SinkThreads
 
     class ThreadWriter(NoWriter):
-        def __init__(self, scene):
+        def __init__(self, scene, holds=()):
             self.scene = scene
 
         def open(self, out_dir, done=()):

@@ -151,7 +151,7 @@ def test_missing_or_unreadable_mesh_is_one_line_exit_2(tmp_path, text, expected)
 
 @pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])
 def test_every_gallery_scene_validates_and_runs_a_few_steps(config, tmp_path):
-    assert main(["validate", str(config)]) == 0
+    assert main(["validate", str(config), "--out", str(tmp_path / "run")]) == 0
     scene = load_scene(config, ["device=cpu", "output.formats=[npz]", "output.render=null"])
     solver = build_solver(scene)
     solver.advance_to(min(0.02, scene.time.end_time))

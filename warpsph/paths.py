@@ -10,8 +10,9 @@ A folder is resolved from an output root and a name, or given whole (``--out``):
   (anything else, which is never written into or removed);
 - a run's folder is refused unless the command says ``overwrite`` (the old run is removed whole,
   only after the new run has passed its preflight) or ``resume``;
-- while a command writes, it holds an advisory lock (``flock``) on :data:`LOCK` in the folder; a
-  second process that finds it held refuses at once.
+- while a command writes, it holds an advisory lock (``flock``) on :data:`LOCK` in the folder (a
+  run's writer process holds it too, so a killed run's folder stays locked while its writer still
+  writes the frames it was sent); a second process that finds it held refuses at once.
 
 Every refusal is a :class:`~warpsph.errors.ConfigError`: one line, exit code 2.
 """

@@ -302,14 +302,19 @@ def preflight(
 
 def resumable_checkpoint(scene: Scene, out_dir: Path) -> dict:
     """The newest checkpoint of the run in ``out_dir`` (checked by :func:`warpsph.checkpoint.latest`),
-    refused when the scene's end time is not after it: a resume continues or extends a run."""
+    refused when the scene's end time is before it, or at it in a run whose manifest already says
+    completed: a resume continues an unfinished run (a killed run's writer may have written its
+    last checkpoint) or extends a finished one."""
     from warpsph import checkpoint
+    from warpsph.reader import read_manifest
 
     saved = checkpoint.latest(out_dir, scene)
     reached = saved["meta"]["run"]["times"][-1]
-    if scene.time.end_time <= reached * (1.0 + 1e-9):
+    end = scene.time.end_time
+    at_end = abs(end - reached) <= 1e-9 * max(end, 1.0)
+    if (end < reached and not at_end) or (at_end and (read_manifest(out_dir) or {}).get("status") == "completed"):
         raise ConfigError(
-            f"time.end_time: {scene.time.end_time:g} s is not after the run's last checkpoint at t = {reached:.6g} s; "
-            f"--resume continues or extends a run: pass --end-time beyond {reached:.6g}"
+            f"time.end_time: {end:g} s is not after the run's last checkpoint at t = {reached:.6g} s; --resume "
+            f"continues an unfinished run or extends a finished one: pass --end-time beyond {reached:.6g}"
         )
     return saved

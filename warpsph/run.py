@@ -134,15 +134,15 @@ def run_scene(
     start = time.perf_counter()
     out_dir = Path(out_dir)
     plan = preflight(scene, out_dir, device, mode, low_disk_ok)
-    with claim(out_dir, mode, "run"):
-        return _run(scene, out_dir, plan, progress, mode, start)
+    with claim(out_dir, mode, "run") as held:
+        return _run(scene, out_dir, plan, progress, held.fd, start)
 
 
-def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, mode: Mode, start: float) -> dict:
-    """The run itself, in its claimed folder."""
+def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, start: float) -> dict:
+    """The run itself, in its claimed folder (``lock_fd``: its lock, which the writer process holds too)."""
     saved = plan.saved
     phases: dict = {"setup": 0.0, "simulate": 0.0, "output": 0.0}
-    writer = open_writer(scene)  # a writer process imports its libraries while the solver is built
+    writer = open_writer(scene, (lock_fd,))  # a writer process imports its libraries while the solver is built
     try:
         solver = build_solver(scene, plan.device, plan)
         atomic_write_bytes(out_dir / RESOLVED_SCENE, yaml.safe_dump(scene.model_dump(mode="json")).encode())

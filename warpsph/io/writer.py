@@ -187,14 +187,16 @@ class WriterProcess:
     libraries by the time the solver is built; ``open`` names the run directory, ``submit`` returns
     as soon as the frame is queued."""
 
-    def __init__(self, scene: Scene, buffer_bytes: int = BUFFER_BYTES):
+    def __init__(self, scene: Scene, buffer_bytes: int = BUFFER_BYTES, holds: tuple[int, ...] = ()):
+        """``holds``: descriptors the child keeps open for its life, e.g. the run folder's lock,
+        which then outlives a killed simulating process while its writer still writes."""
         frames_in, frames_out = os.pipe()
         status_in, status_out = os.pipe()
         code = f"from warpsph.io.writer import serve; serve({frames_in}, {status_out})"
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}  # finds warpsph as we do
         self._process = subprocess.Popen(
             [sys.executable, "-c", code],
-            pass_fds=(frames_in, status_out),
+            pass_fds=(frames_in, status_out, *holds),
             env=env,
             start_new_session=True,  # a terminal's Ctrl-C is the simulating process's to handle
         )
@@ -294,6 +296,7 @@ class WriterProcess:
         self._frames.close()  # after "close", or instead of it if sending failed: the writer stops either way
         self._poll(wait=True)
         self._status.close()
+        self._process.wait()  # it holds the run folder's lock until it exits
         if self._error is not None:
             raise self._error
 
@@ -319,6 +322,7 @@ class NoWriter:
         pass
 
 
-def open_writer(scene: Scene) -> WriterProcess | NoWriter:
-    """The writer of a run, not yet open: a writer process, unless the scene writes nothing."""
-    return WriterProcess(scene) if wants_sinks(scene) else NoWriter()
+def open_writer(scene: Scene, holds: tuple[int, ...] = ()) -> WriterProcess | NoWriter:
+    """The writer of a run, not yet open: a writer process (keeping ``holds`` open), unless the
+    scene writes nothing."""
+    return WriterProcess(scene, holds=holds) if wants_sinks(scene) else NoWriter()
