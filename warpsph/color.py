@@ -1,4 +1,4 @@
-"""The paper's particle colouring (Wang 2023, Algorithm 1), made precise in docs/DESIGN.md.
+"""The paper's particle colouring (Wang 2023, Algorithm 1), made precise here.
 
 Texture space (x, y) is the particle's velocity (v_x, v_y), or its position relative to a centre,
 projected on the x–y plane. Hue H = (atan2(y, x) + π)/(2π) · 6 ∈ [0, 6], saturation

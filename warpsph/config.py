@@ -60,7 +60,7 @@ class Gate(_Model):
     the fluid until ``start_time`` (s) and then moves at ``velocity`` (m/s): the gate of a dam break
     lifted at the speed its experiment measured (e.g. Lobovský et al. 2014). At least one support
     radius thick, so that the fluid against it sees a full kernel of wall. ``physics.wall_friction``
-    treats a gate as a wall at rest."""
+    acts between the fluid and the gate's particles at the gate's velocity."""
 
     min: Vec3
     """Lower corner of the plate (m)."""
@@ -311,8 +311,9 @@ class Physics(_Model):
     artificial_viscosity: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0
     """Monaghan 1992 α (dimensionless, 0.01–0.1): damps the acoustic noise of weak compressibility."""
     wall_friction: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0
-    """Friction of the container walls (Akinci et al. 2012 eq. 11): Monaghan's α between a fluid
-    particle and the wall particles, which are at rest; 0 = free slip."""
+    """Friction of the container walls and gates (Akinci et al. 2012 eq. 11): Monaghan's α between a
+    fluid particle and the wall particles, at their velocity (0 for the container's, a gate's own);
+    0 = free slip."""
     surface_tension: SurfaceTension | None = None
     """Akinci et al. 2013 surface tension; none when absent (no normals are computed or stored)."""
     gravity: Vec3 = (0.0, -9.81, 0.0)
@@ -392,8 +393,8 @@ class UsdOptions(_Model):
 
 class VtuOptions(_Model):
     compression: Literal["zlib", "none"] = "zlib"
-    """zlib (about half the bytes) or none: about 6× faster to write a frame, 1.6× larger, for fast
-    GPU runs of millions of particles whose writer would otherwise trail the simulation."""
+    """zlib (about half the bytes) or none: much faster to write, larger, for fast GPU runs of
+    millions of particles whose writer would otherwise trail the simulation (docs/benchmarks.md)."""
 
 
 class Surface(_Model):

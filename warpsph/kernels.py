@@ -64,8 +64,7 @@ def spiky_gradient(r_ij: wp.vec3, r: float, h: float):
 
     Zero for coincident particles (r → 0), where the direction is undefined, so forces stay finite.
     Zero beyond h from max(h − r, 0), without a branch: the CPU's passes then need no test of r < h
-    per pair, which it mispredicts for the quarter of listed pairs beyond h (the slab's
-    accelerations pass 10 % faster); an H200's pass over a 1e6 box ran 2 % faster with this form.
+    per pair, which it mispredicts for the quarter of listed pairs beyond h (docs/benchmarks.md).
     """
     d = wp.max(h - r, 0.0)
     g = -45.0 / (PI * pow6(h)) * d * d / wp.max(r, 1.0e-9 * h)

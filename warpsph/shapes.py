@@ -116,10 +116,8 @@ DISTANCES = {BOX: box_container_distance, REVOLUTION: revolution_container_dista
 @functools.cache
 def wall_functions(kind: int | None = None) -> tuple[wp.Function, wp.Function, wp.Function]:
     """(φ, in_wall, outward_normal) compiled for containers of one ``kind`` (None: any, chosen at
-    run time). A pass over every particle that carries the other kinds' code pays for it: at 1e6
-    particles in a box the integration took 0.073 ms with the mesh query and polygon loop compiled
-    in, 0.027 ms compiled for the box alone (H200; 0.022 ms with no keep-inside, H100;
-    ``benchmarks/profile_substep.py``)."""
+    run time). A pass over every particle that carries the other kinds' code pays for it in
+    registers and branches (``benchmarks/profile_substep.py``, docs/benchmarks.md)."""
     distance = container_distance if kind is None else DISTANCES[kind]
 
     @wp.func

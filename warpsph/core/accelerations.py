@@ -111,7 +111,7 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
         terms.surface_only,
     )
     boundary, friction = terms.boundary, terms.wall_friction
-    # with surface tension's terms four neighbours a turn cost the 1 M box 10 % (registers; H200)
+    # with surface tension's terms, four neighbours a turn cost more registers than they save
     turn = 2 if tension else neighbours_a_turn(half)
 
     @wp.func
@@ -123,10 +123,9 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
 
         A GPU skips the pairs beyond h, and the receding pairs' artificial viscosity; the CPU
         (``half``) computes their zeros (the kernels vanish beyond h, Π_ij for v_ij·r_ij ≥ 0)
-        rather than mispredict either test: its slab pass took 2.4–3.0 against 2.9–3.8 ms. On an
-        H200 the CPU's way cost the 1e6 box's pass 18 % (0.44 against 0.36 ms a substep), all of
-        it the receding pairs' test. Surface tension, whose curvature term does not vanish beyond
-        h, tests r < h on both."""
+        rather than mispredict either test; on a GPU computing the receding pairs' zeros costs more
+        than the test (docs/benchmarks.md). Surface tension, whose curvature term does not vanish
+        beyond h, tests r < h on both."""
         h = params.support_radius
         r2 = wp.dot(d, d)
         f = wp.vec3(0.0)

@@ -14,9 +14,8 @@ along x at a time, each line one range of rows (two where it wraps). Rows are in
 pass that lists each pair once, in its first row, takes only the rows after its own from each range:
 half the candidates, with no test a cell.
 
-Against ``wp.HashGrid``'s query (27–64 buckets a point, each point through its index), on the
-2-core CPU the slab dam break's list fill went from 13.4 to 7.2–7.9 ms a build, and on an H100
-the box ran 2–5 % faster from 1e4 to 1e7 particles.
+It replaces ``wp.HashGrid``'s query (27–64 buckets a point, each point through its index), which
+it beats on the CPU and on GPUs (docs/benchmarks.md).
 
 Periodic axes: the cell width w is chosen so that the period L of each periodic axis is a whole
 number of cells and the table has exactly that many cells along it, so the wrap is the period's:
@@ -35,8 +34,8 @@ import warp as wp
 from warpsph.errors import ConfigError
 
 HASH_GRID_DIM = 128  # buckets along a non-periodic axis
-# cells this many times narrower along x on the CPU (GridLayout.for_scene): the slab's list build
-# 7.40 ms against 8.36 ms with cells of h (7.62 at 2); GPUs keep cells of h (not measured there)
+# cells this many times narrower along x on the CPU (GridLayout.for_scene): the walk's box along x
+# narrows from 3–4 cells of h to 2.2 h + h/4, fewer candidates a build; GPUs keep cells of h
 CPU_X_SPLIT = 4
 CELL_POINT_BYTES = 16  # device bytes a point: keys and indices, each a radix sort's double buffer
 

@@ -47,8 +47,8 @@ def account_travel_and_choose_time_step(
     """For a substep that reuses its lists on a fixed cadence: the last substep's move accounted,
     recording a use of stale lists (:func:`account_move`), then this substep's Δt
     (:func:`advance_clock`), in one launch. Nothing between the substep's start and its time step
-    reads the travel, so accounting after the accelerations changes nothing; each one-thread
-    launch cost 4–9 µs of a 0.1 ms substep at 1e4 particles on an H200."""
+    reads the travel, so accounting after the accelerations changes nothing, and a small scene
+    saves a one-thread launch a substep."""
     account_move(stats, clock, 1, motion, stale, totals)
     advance_clock(stats, clock, limits)
 
@@ -376,6 +376,6 @@ class Simulation:
 
     def nbytes_per_particle(self) -> float:
         """Device bytes per fluid particle (of the capacity): the state, the neighbour search and
-        the walls' share (grid buckets aside: a fixed table of at most 128³ × 8 B)."""
+        the walls' share (the cell table's buckets aside: a fixed table, ``GridLayout.buckets``)."""
         walls = self.walls.nbytes() / max(self.capacity, 1) if self.walls is not None else 0.0
         return self.state.nbytes_per_particle() + self.neighbors.nbytes_per_particle() + walls

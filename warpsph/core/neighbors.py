@@ -30,7 +30,7 @@ from warpsph.timestep import MAX_SPEED2
 
 LIST_HEADROOM = 1.25  # list slots over the fullest row measured
 # wall slots over the fullest wall row of the first build: settling fluid moves closer to the walls
-# than its lattice (on an H200 the boxed cube's fullest wall row went from 22 to 29–30 at 1e6–1e7)
+# than its lattice, so wall rows fill up after the start
 WALL_HEADROOM = 1.5
 SKIN = 0.1  # list radius h (1 + SKIN)
 # a GPU pass over at most this many rows an SM runs ``SMALL_COUNT_LANES`` threads a row (NeighborSearch.lanes)
@@ -101,16 +101,14 @@ def fluid_neighbor(nbrs: Neighbors, i: int, s: int):
 def fluid_neighbor_pair(nbrs: Neighbors, i: int, s: int, count: int):
     """Row i's fluid neighbours s and s + 1 of its ``count``, and the second's weight: 1, or 0 past
     the row's end, where the second is the first again. A pass that reads both neighbours' fields
-    before using either keeps two neighbours' loads in flight a thread (``benchmarks/README.md``)."""
+    before using either keeps two neighbours' loads in flight a thread (docs/benchmarks.md)."""
     return fluid_neighbor(nbrs, i, s), fluid_neighbor(nbrs, i, wp.min(s + 1, count - 1)), float(s + 1 < count)
 
 
 def neighbours_a_turn(half: bool) -> int:
     """Fluid neighbours a pass reads a turn before using any (:func:`fluid_neighbor_quad`): four on
-    a GPU, where each thread's chain of loads is what a pass waits for (1e4–1e6 particles on an
-    H200, against two: +1–5 %, and +5 % with surface tension at 1e4); two with half lists on the
-    CPU, whose one thread pays for the turn's wasted neighbours past a row's end (four cost its 64 k
-    box 13 %)."""
+    a GPU, where each thread's chain of loads is what a pass waits for; two with half lists on the
+    CPU, whose one thread pays for the turn's wasted neighbours past a row's end (docs/benchmarks.md)."""
     return 2 if half else 4
 
 
@@ -203,8 +201,7 @@ def record_count(totals: wp.array(dtype=int), slot: int, value: int):
 def fill_kernel(half: bool) -> wp.Kernel:
     """The list build for lists of each pair once (``half``, the CPU) or both ways (a GPU). The CPU
     stores every candidate and counts those within reach, without a branch on the distance that it
-    would mispredict (the slab's build 6.5 against 7.5 ms); a GPU stores only those (its stores
-    are memory traffic)."""
+    would mispredict; a GPU stores only those (its stores are memory traffic)."""
 
     @wp.func
     def list_within(
@@ -416,11 +413,9 @@ class NeighborSearch:
         """Threads a row for the passes over ``count`` rows (``density``: the density and normals
         passes, whose few terms a pair leave each thread's chain of loads more exposed). At one
         thread a row, each a chain of dependent loads, a pass over a few rows an SM leaves the GPU
-        waiting: on an H200 (132 SMs), four threads a row for every pass ran the box 1.5× faster
-        at 1e4 rows and 1.2× at 5e4, but 5 % slower at 1e5; at 1e5 and 2.5e5, two threads for the
-        density and normals with one for the accelerations ran the box 5–9 % and surface tension
-        2–6 % faster (the free fall −2 to +3 %). The CPU runs one thread a row (its lanes could
-        not share their sums)."""
+        waiting, so small counts take four threads a row for every pass, middling counts two for
+        the density and normals passes (the thresholds and their measurements: docs/benchmarks.md).
+        The CPU runs one thread a row (its lanes could not share their sums)."""
         if not self.is_cuda:
             return 1
         if count <= SMALL_COUNT_ROWS_PER_SM * self.sm_count:

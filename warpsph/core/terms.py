@@ -129,10 +129,9 @@ def whole_blocks(n: int) -> int:
 def record_block_max(stats: wp.array(dtype=float), slot: int, value: float, i: int):
     """:func:`record_max` of the largest value of thread i's block: a tile maximum over the block,
     then one atomic a block. For a short pass whose threads all reach the atomic at once (the
-    integration): there, one address taking every thread's compare-and-swap loop cost 0.125 ms at
-    1e6 particles on an H200, against 0.004 ms this way (``benchmarks/bench_reductions.py``). In a
-    neighbour loop the block's wait for its slowest thread cost more than it saved (the box's
-    accelerations, 0.40 → 0.44 ms). Every thread of the block must call it (launch over
+    integration), where one address would take every thread's compare-and-swap loop in turn
+    (``benchmarks/bench_reductions.py``); not in a neighbour loop, where the block would wait for
+    its slowest thread. Every thread of the block must call it (launch over
     :func:`whole_blocks`, a thread past the count passing 0); on the CPU a block is one thread."""
     block = wp.tile_max(wp.tile(value))
     if i % wp.block_dim() == 0:

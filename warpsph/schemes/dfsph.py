@@ -15,7 +15,9 @@ One step, from the positions the neighbour lists were built for:
    until mean(max(ρ* − ρ0, 0)) ≤ η ρ0; κ_i is p_i/ρ_i², so p_i = κ_i ρ_i² (Pa);
 5. the shared integrator: v ← v + Δt a, x ← x + Δt v.
 
-The walls are Akinci 2012 boundary particles (Ψ_b from the walls' own number density); a wall
+The walls are Akinci 2012 boundary particles, each of the fluid particle's mass as its Ψ_b (walls
+sampled on the fluid's lattice; Akinci's Ψ_b = ρ0 / Σ_b W_bb from the walls' own number density
+is not computed); a wall
 particle takes the fluid particle's own κ_i (the standard DFSPH pairing, eq. 2017 §4.4 with
 one-sided boundary terms), and gates bring their velocity v_b into Dρ/Dt. Both solves are
 relaxed Jacobi (ω = 0.5: with the spiky gradient, ω = 1 and 0.75 make the constant-density solve
@@ -24,10 +26,9 @@ surface does not pull), and warm-started with a fraction of the last step's κ (
 with the particles through the cell sort). The constant-density solve is Chebyshev-accelerated
 from its fourth iteration (Wang 2015, "A Chebyshev Semi-Iterative Approach for Accelerating
 Projective and Position-based Dynamics", eq. 12, with ``physics.dfsph.chebyshev`` as the Jacobi
-iteration's spectral radius ρ): 11.5 iterations a step instead of 33.5 on the slab dam break
-(a/Δx = 20), the same front. SPlisHSPlasH's update (only compression counted, κ only growing,
-ω = 1 in both solves) took 14.8 with a front a point later and a tank at rest 2.3–4.7 % off ρ0 g d
-instead of 1.7–2.1 %. The solves' loops run on the device (``wp.capture_while``: a conditional node
+iteration's spectral radius ρ), which takes about a third of plain Jacobi's iterations on the
+slab dam break for the same front (docs/validation.md, DFSPH beside WCSPH, also against
+SPlisHSPlasH's own update). The solves' loops run on the device (``wp.capture_while``: a conditional node
 in a CUDA graph, a host loop on the CPU), so a captured chunk holds every iteration. Particles
 with fewer than ``MIN_NEIGHBOURS`` neighbours within h (spray, the outer surface layer) get no
 divergence correction: their velocity divergence is that of a free surface, not an error.
@@ -46,7 +47,7 @@ from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor_pair, 
 from warpsph.core.terms import SphParams, Terms
 from warpsph.kernels import density_rate_share, spiky, spiky_gradient, spiky_gradient_at
 
-# Jacobi relaxation ω, as SPlisHSPlasH ≥ 2.12 and IISPH (Ihmsen et al. 2014); ω = 1 diverges here
+# Jacobi relaxation ω, as IISPH's (Ihmsen et al. 2014, ω = 0.5); ω = 1 diverges here with the spiky gradient
 RELAXATION = wp.constant(0.5)
 # the constant-density solve's first iterations that are plain Jacobi before the Chebyshev weights
 CHEBYSHEV_START = wp.constant(3)
@@ -466,10 +467,9 @@ class DFSPH:
         """Warm start with a fraction of the last step's κ (``warm_start``), then iterate on the
         device until the solve stops.
 
-        Half of it by default, as SPlisHSPlasH: with plain Jacobi the whole last κ took 8.4 density
-        iterations a step on the slab dam break (a/Δx = 20) instead of 33.5, with a front within a point, but the error
-        the solve leaves (it counts compression only) builds up from step to step, and a tank at
-        rest ends 18 % off ρ0 g d instead of 1.7 % (README, DFSPH)."""
+        Half of it by default: the whole last κ takes fewer iterations, but the error the solve
+        leaves (it counts compression only) then builds up from step to step, and a tank at rest
+        ends far off ρ0 g d (``physics.dfsph.warm_start``, docs/validation.md)."""
         st, nbrs, n = sim.state, sim.neighbors.view, sim.state.count
         change_inputs = (nbrs, st.x, self.wall_gradient, sim.params)
         divergence = int(solve is self.divergence_solve)
