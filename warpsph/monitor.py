@@ -153,9 +153,7 @@ class HealthMonitor:
         return self.deviation
 
     def _density_remedy(self) -> str:
-        if self.solver.scheme.name == "dfsph":
-            return "lower physics.dfsph.density_tolerance, raise physics.dfsph.max_iterations or lower time.cfl"
-        return "raise the sound speed or lower time.cfl"
+        return self.solver.scheme.density_remedy
 
     def _check_solves(self) -> None:
         """Warn (once per solve, and again when it keeps happening) when an iterative pressure solve

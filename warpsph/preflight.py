@@ -275,14 +275,16 @@ def preflight(
     from warpsph.core.boundaries import periods
     from warpsph.core.terms import sound_speed
     from warpsph.device import resolve_device
+    from warpsph.schemes import scheme_class
     from warpsph.timestep import longest_step
 
     name = resolve_device(device or scene.device)
     target = wp.get_device(name)
     container = ContainerGeometry(scene.container, tuple(periods(scene))) if scene.container is not None else None
     check_resolution(scene, container)
-    frames, substeps = check_clock(scene, longest_step(scene, 0.0 if scene.physics.solver == "dfsph" else
-                                                       sound_speed(scene)))  # fmt: skip
+    scheme = scheme_class(scene.physics.solver)
+    speed = sound_speed(scene) if scheme.sound_speed is None else scheme.sound_speed
+    frames, substeps = check_clock(scene, longest_step(scene, speed))
     check_nozzles(scene)
     est = check_memory(scene, float(target.free_memory), target.name, None if target.is_cpu else host_free_bytes())
     fluid = sample_fluid(scene, container)

@@ -26,8 +26,7 @@ from warpsph.core.neighbors import NeighborSearch, account_move
 from warpsph.core.state import ParticleState
 from warpsph.core.terms import Terms, make_params, sound_speed, whole_blocks
 from warpsph.device import resolve_device
-from warpsph.schemes.dfsph import DFSPH
-from warpsph.schemes.wcsph import WCSPH
+from warpsph.schemes import SchemeSetup, scheme_class
 from warpsph.shapes import ContainerGeometry, Shape
 from warpsph.timestep import TimeStepLimits, advance_clock, choose_time_step
 
@@ -94,10 +93,10 @@ class Simulation:
         with wp.ScopedDevice(self.device):
             # Start at rest density (or the blocks' hydrostatic density): the continuity equation then
             # keeps free-surface particles from being under-dense (a summation density would make them so).
-            scheme_class = DFSPH if scene.physics.solver == "dfsph" else WCSPH
+            scheme = scheme_class(scene.physics.solver)
             self.state = ParticleState(
                 positions, velocities, densities, capacity, self.device, normals=self.terms.surface_tension,
-                scalars=scheme_class.SCALARS,
+                scalars=scheme.SCALARS,
             )  # fmt: skip
             speed2 = float((velocities**2).sum(axis=1).max()) if len(positions) else 0.0
             speed2 = max([speed2] + [float(e.velocity @ e.velocity) for e in self.emitters])
@@ -114,13 +113,8 @@ class Simulation:
                 self.walls_view = WallArrays(*one, wp.zeros(1, dtype=wp.vec2))
             gate_speed = max((float(np.linalg.norm(g.velocity)) for g in scene.gates), default=0.0)
             self.neighbors = NeighborSearch(layout, h, capacity, self.device, gate_speed, spacing=spacing)
-            if scheme_class is DFSPH:
-                self.scheme = DFSPH(
-                    self.terms, self.neighbors.half, scene.physics.dfsph, self.params.rest_density, self.state,
-                    self.device, pressures,
-                )  # fmt: skip
-            else:
-                self.scheme = WCSPH(self.terms, half=self.neighbors.half)
+            setup = SchemeSetup(self.terms, scene.physics, self.neighbors.half, self.state, self.device, pressures)
+            self.scheme = scheme.create(setup)
             # the small device arrays a redone chunk restores, and their copies at its start
             self._chunk_start = (
                 self.clock, self.stats, self.neighbors.motion, self.neighbors.stale, *self.scheme.device_arrays,

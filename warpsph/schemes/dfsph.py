@@ -46,6 +46,7 @@ from warpsph.core.accelerations import acceleration_kernel, normals_kernel
 from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor_pair, separation, wall_count, wall_neighbor
 from warpsph.core.terms import SphParams, Terms
 from warpsph.kernels import density_rate_share, spiky, spiky_gradient, spiky_gradient_at
+from warpsph.schemes import SchemeSetup
 
 # Jacobi relaxation ω, as IISPH's (Ihmsen et al. 2014, ω = 0.5); ω = 1 diverges here with the spiky gradient
 RELAXATION = wp.constant(0.5)
@@ -385,6 +386,7 @@ class DFSPH:
 
     name = "dfsph"
     sound_speed = 0.0  # the time step is bound by the flow, not by a sound speed
+    density_remedy = "lower physics.dfsph.density_tolerance, raise physics.dfsph.max_iterations or lower time.cfl"
 
     def __init__(
         self, terms: Terms, half: bool, settings: DFSPHSolve, rest_density: float, state, device,
@@ -425,6 +427,11 @@ class DFSPH:
 
     # the scalar fields the state carries through the cell sort (the solves' warm starts)
     SCALARS = ("kappa_density", "kappa_divergence")
+
+    @classmethod
+    def create(cls, setup: SchemeSetup) -> DFSPH:
+        phys = setup.physics
+        return cls(setup.terms, setup.half, phys.dfsph, phys.rest_density, setup.state, setup.device, setup.pressures)
 
     @property
     def device_arrays(self) -> tuple[wp.array, ...]:

@@ -29,6 +29,7 @@ from warpsph.core.terms import SphParams, Terms, ramped_gravity
 from warpsph.forces.boundary_adami2012 import wall_pressure_term
 from warpsph.forces.pressure import linear_pressure, tait_pressure
 from warpsph.kernels import density_rate_share, spiky
+from warpsph.schemes import SchemeSetup
 
 
 @functools.cache
@@ -155,10 +156,15 @@ class WCSPH:
     name = "wcsph"
     sound_speed: float | None = None  # the scene's EOS sets the time step's sound speed
     SCALARS: tuple[str, ...] = ()  # nothing carried from step to step but the state
+    density_remedy = "raise the sound speed or lower time.cfl"
     device_arrays: tuple[wp.array, ...] = ()
 
     def __init__(self, terms: Terms, half: bool):
         self.terms, self.half = terms, half
+
+    @classmethod
+    def create(cls, setup: SchemeSetup) -> WCSPH:
+        return cls(setup.terms, setup.half)
 
     def accelerations(self, sim) -> None:
         """Fill ``sim.state.accel`` for the particles' current positions (no host synchronisation)."""
