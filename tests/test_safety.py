@@ -455,3 +455,19 @@ def test_the_scene_format_reference_is_current_and_describes_every_key():
     )
     rows = [line for line in text.splitlines() if line.startswith("| `")]
     assert len(rows) >= 144 and all(not line.rstrip().endswith("|  |") for line in rows)
+
+
+def test_a_run_whose_output_is_redirected_prints_a_line_a_frame_and_keeps_run_log(tmp_path):
+    (tmp_path / "tank.yaml").write_text(TANK)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-m", "warpsph.cli", "run", "tank.yaml", "--out", "run", "--device", "cpu",
+           "--end-time", "0.1", "--set", "output.checkpoint={every_frames: 1}"]  # fmt: skip
+    result = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    frames = [line for line in result.stdout.splitlines() if line.startswith("frame ")]
+    assert [line.split(":")[0] for line in frames] == ["frame 0/2", "frame 1/2", "frame 2/2"]
+    again = [sys.executable, "-m", "warpsph.cli", "run", "--resume", "run", "--end-time", "0.15", "--quiet"]
+    assert subprocess.run(again, cwd=tmp_path, env=env, capture_output=True, timeout=300).returncode == 0
+    log = (tmp_path / "run" / "run.log").read_text().splitlines()
+    assert sum("frame 2/2" in line for line in log) == 1 and "frame 3/3" in log[-2] and log[-1].endswith("completed")
+    assert "resumed from frame 2" in " ".join(log)

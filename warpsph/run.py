@@ -27,6 +27,7 @@ from warpsph.monitor import HealthMonitor
 from warpsph.paths import Mode, claim
 from warpsph.preflight import Plan, preflight, sample_fluid
 from warpsph.reader import MANIFEST, RESOLVED_SCENE
+from warpsph.runlog import open_log
 from warpsph.shapes import ContainerGeometry
 from warpsph.timestep import time_step_warnings
 
@@ -152,8 +153,14 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
         writer.abandon()
         raise
     warnings = time_step_warnings(solver) + list(plan.warnings)
+    log = open_log(out_dir, progress)
+    log.line(
+        f"warpsph {warpsph.__version__}: {scene.name} on {solver.device.name}, {solver.count} particles, "
+        f"{solver.scheme.name}" + (f", resumed from frame {saved['meta']['run']['frame']}" if saved else "")
+    )
     for line in warnings:
         print(f"warning: {line}", file=sys.stderr)
+        log.line(f"warning: {line}")
     monitor = HealthMonitor(solver)
     manifest = {
         "scene": scene.name,
@@ -195,6 +202,10 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
             data = checkpoint.encode(solver, monitor, run)
             writer.checkpoint(checkpoint.path_of(out_dir, index), data, scene.output.checkpoint.keep)
         phases["output"] += time.perf_counter() - t0
+        log.line(
+            f"frame {index}/{frames}: t = {solver.time:.6g} s, |ρ/ρ0−1| = {errors[-1]:.3e}, "
+            f"{solver.steps} steps, {time.perf_counter() - start:.1f} s {solve_summary(solver)}".rstrip()
+        )
 
     def finish(status: str, **extra) -> dict:
         phases["writer_threads"] = writer.seconds  # per sink, overlapped with the simulation
@@ -213,6 +224,7 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
             **extra,
         )
         atomic_write_json(out_dir / MANIFEST, manifest)
+        log.line(f"{status}" + (f": {extra['diagnostic']}" if extra.get("diagnostic") else ""))
         return manifest
 
     columns = (
@@ -226,7 +238,7 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
     try:
         if not saved:
             output(0)
-        with Progress(*columns, disable=not progress, transient=False) as bar:
+        with Progress(*columns, disable=not progress or log.echo, transient=False) as bar:
             task = bar.add_task(scene.name, total=scene.time.end_time, error=errors[-1], solves="")
             for index in range(first, frames + 1):
                 t0 = time.perf_counter()
@@ -239,6 +251,7 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
         t0 = time.perf_counter()
         writer.close()
         phases["writer_drain"] = time.perf_counter() - t0  # waiting for the last frames to be written
+        return finish("completed")
     except SimulationDiverged as exc:
         writer.close()  # every frame before the divergence is finite and gets written
         finish("diverged", criterion=exc.criterion, diagnostic=str(exc))
@@ -255,4 +268,5 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
             writer.close()
             finish("failed", diagnostic=str(exc))
         raise
-    return finish("completed")
+    finally:
+        log.close()
