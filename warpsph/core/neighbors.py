@@ -40,6 +40,9 @@ SMALL_COUNT_LANES = 4
 DENSITY_ROWS_PER_SM = 2000
 DENSITY_LANES = 2
 TRAVEL, HALF_SKIN, WALL_SPEED, LARGEST_MOVE = 0, 1, 2, 3  # slots of NeighborSearch.motion
+# slots of NeighborSearch.totals: the fullest fluid and wall rows of the last build, a build overflowed
+# its slots, the fullest fluid and wall rows since the driver cleared them, stale lists were used
+FLUID_MOST, WALL_MOST, OVERFLOWED, FLUID_MOST_SINCE, WALL_MOST_SINCE, USED_STALE = 0, 1, 2, 3, 4, 5
 CADENCE_MARGIN = 0.9  # the travel a cadence is predicted to reach, at the largest move measured, over s/2
 CADENCES = (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64)  # few, so that few graphs are captured
 
@@ -284,12 +287,12 @@ def fill_kernel(half: bool) -> wp.Kernel:
                 nbrs.wall_slot_stride, nbrs.wall_slots,
             )  # fmt: skip
         nbrs.wall_count[k] = m
-        record_count(totals, 0, c)
-        record_count(totals, 1, m)
-        record_count(totals, 3, c)
-        record_count(totals, 4, m)
+        record_count(totals, FLUID_MOST, c)
+        record_count(totals, WALL_MOST, m)
+        record_count(totals, FLUID_MOST_SINCE, c)
+        record_count(totals, WALL_MOST_SINCE, m)
         if c > nbrs.slots or m > nbrs.wall_slots:
-            totals[2] = 1  # sticky until the driver clears it
+            totals[OVERFLOWED] = 1  # sticky until the driver clears it
         if k == 0:
             motion[TRAVEL] = 0.0
             stale[0] = 0
@@ -318,7 +321,7 @@ def account_move(
     if travel > motion[HALF_SKIN]:
         stale[0] = 1
     if check != 0 and stale[0] != 0:
-        totals[5] = 1
+        totals[USED_STALE] = 1
 
 
 @wp.kernel(enable_backward=False)
@@ -362,7 +365,7 @@ class NeighborSearch:
         self.settled = settled_neighbours(spacing or 0.5 * support_radius, self.radius)
         with wp.ScopedDevice(device):
             self.cells = CellGrid(layout, capacity, device)
-            self.totals = wp.zeros(6, dtype=int)  # see fill_kernel; [5]: stale lists were used
+            self.totals = wp.zeros(USED_STALE + 1, dtype=int)  # FLUID_MOST … USED_STALE
             self.motion = wp.array([0.0, 0.5 * SKIN * support_radius, wall_speed, 0.0], dtype=float)
             self.stale = wp.ones(1, dtype=int)
             self.view = Neighbors()
@@ -401,7 +404,7 @@ class NeighborSearch:
         particles ``wall_x`` of the cell table ``walls`` (or none)."""
         wall_cells, wall_x = (walls.view, wall_x) if walls is not None else (self.cells.view, x)
         with wp.ScopedDevice(self.device):
-            self.totals[:2].zero_()
+            self.totals[: WALL_MOST + 1].zero_()
             wp.launch(
                 fill_kernel(bool(self.view.half)),
                 n,
@@ -430,13 +433,13 @@ class NeighborSearch:
 
     def most(self) -> tuple[int, int]:
         """(fluid, wall) neighbours of the fullest row of the last build (synchronises)."""
-        fluid, wall = (int(t) for t in self.totals.numpy()[:2])
+        fluid, wall = (int(t) for t in self.totals.numpy()[[FLUID_MOST, WALL_MOST]])
         return fluid, wall
 
     def flags(self) -> tuple[bool, bool]:
         """(a build overflowed, a substep used stale lists) since :meth:`clear_overflow`."""
         totals = self.totals.numpy()
-        return bool(totals[2]), bool(totals[5])
+        return bool(totals[OVERFLOWED]), bool(totals[USED_STALE])
 
     def account(self, stats: wp.array, clock: wp.array) -> None:
         """Add the last substep's move to the travel since the build, before a build or the device
@@ -447,7 +450,7 @@ class NeighborSearch:
         )
 
     def clear_overflow(self) -> None:
-        self.totals[2:].zero_()
+        self.totals[OVERFLOWED:].zero_()
         self.motion[LARGEST_MOVE:].zero_()
 
     def cadence_for(self, longest: int) -> int:
@@ -472,7 +475,7 @@ class NeighborSearch:
         """After an overflowing chunk: more slots, with each list's headroom, for the list (fluid or
         wall) whose fullest row of any build since :meth:`clear_overflow` did not fit; the other
         keeps its slots."""
-        most = (int(t) for t in self.totals.numpy()[3:5])
+        most = (int(t) for t in self.totals.numpy()[[FLUID_MOST_SINCE, WALL_MOST_SINCE]])
         headroom = (LIST_HEADROOM, WALL_HEADROOM)
         self._resize(tuple(slots_for(m, k) if m > s else s for m, s, k in zip(most, self.slots, headroom)))
 
