@@ -83,7 +83,7 @@ def particle_colors(solver: Simulation, scene: Scene) -> np.ndarray:
 def solve_summary(solver: Simulation) -> str:
     """The progress bar's iterations per step (mean/most) of each iterative pressure solve."""
     return " ".join(
-        f"{name} it {r['iterations_mean']:.1f}/{r['iterations_max']}" for name, r in solver.scheme.report().items()
+        f"{name[:3]} {r['iterations_mean']:.1f}/{r['iterations_max']}" for name, r in solver.scheme.report().items()
     )
 
 
@@ -227,13 +227,13 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
         log.line(f"{status}" + (f": {extra['diagnostic']}" if extra.get("diagnostic") else ""))
         return manifest
 
-    columns = (
+    columns = (  # an 80-column terminal holds them all, the time left included
         TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        TextColumn("t = {task.completed:.4f} / {task.total:.4f} s"),
-        TextColumn("|ρ/ρ0−1| = {task.fields[error]:.2e}"),
+        BarColumn(bar_width=8),
+        TextColumn("t {task.completed:.3f}/{task.total:.3g}s"),
+        TextColumn("|ρ/ρ0−1| {task.fields[error]:.0e}"),
         TextColumn("{task.fields[solves]}"),
-        TimeRemainingColumn(),
+        TimeRemainingColumn(compact=True),
     )
     try:
         if not saved:

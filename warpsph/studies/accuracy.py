@@ -141,10 +141,12 @@ def _measure_study(path, study, specs, out, key, workers, dask, progress, mode) 
     if interrupted:
         raise KeyboardInterrupt(f"study {study.name}: stopped; the runs that finished are under {out}")
     rows = []
-    for spec in specs:
+    for k, spec in enumerate(specs):
         record = records[spec["id"]]
         if record["status"] != "completed":
             raise ConfigError(f"{path}: run {spec['id']} {record['status']}: {record.get('diagnostic', '')}")
+        if progress:  # reading a run's frames back and measuring them takes a while too
+            print(f"measuring {spec['id']} ({k + 1}/{len(specs)})", flush=True)
         scene = scene_from_dict(spec["scene"], spec["id"])
         frames = read_run_frames(Path(spec["out"]))
         metrics = measure(study, scene, frames)
