@@ -310,19 +310,22 @@ def test_of_two_concurrent_runs_into_one_folder_the_second_refuses(tmp_path):
     (tmp_path / "tank.yaml").write_text(TANK)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "warpsph.cli", "run", "tank.yaml", "--out", "run", "--device", "cpu", "--quiet"]
-    first = subprocess.Popen([*cmd, "--end-time", "0.5"], cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
+    first = subprocess.Popen([*cmd, "--end-time", "20"], cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not (tmp_path / "run" / "scene.resolved.yaml").exists():
         assert time.monotonic() < deadline and first.poll() is None, first.stderr.read()
         time.sleep(0.05)
     second = subprocess.run([*cmd, "--end-time", "0.02", "--overwrite"], cwd=tmp_path, env=env, capture_output=True,
                             text=True, timeout=300)  # fmt: skip
+    assert first.poll() is None  # the first was running all along (20 s simulated take minutes here)
+    first.send_signal(signal.SIGINT)
     first.wait(timeout=300)
     assert second.returncode == 2 and "another warpsph process is writing" in second.stderr, second.stderr
     assert len(second.stderr.strip().splitlines()) == 1
-    assert first.returncode == 0
+    assert first.returncode == 130
     manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
-    assert manifest["status"] == "completed" and manifest["simulated_time_s"] == pytest.approx(0.5)
+    assert manifest["status"] == "interrupted" and manifest["scene"] == "hydrostatic"
+    assert manifest["frames"] >= 1
 
 
 def test_sweeps_of_one_name_from_two_files_do_not_share_a_folder(tmp_path, capsys):
