@@ -430,7 +430,7 @@ def test_ctrl_c_says_where_the_run_stopped_and_the_resume_repeats_the_uninterrup
     cmd = [sys.executable, "-m", "warpsph.cli", "run", str(tmp_path / "s.yaml"), "--out", "cut", "--quiet"]
     process = subprocess.Popen(cmd, cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
-    while not (tmp_path / "cut" / "checkpoints" / "checkpoint_00002.npz").exists():
+    while not (tmp_path / "cut" / "checkpoints" / "checkpoint_00001.npz").exists():
         assert time.monotonic() < deadline and process.poll() is None
         time.sleep(0.01)
     process.send_signal(signal.SIGINT)
