@@ -59,7 +59,7 @@ BASES = {p.stem: raw_scene(p) for p in SCENES}
 # -- mutations ----------------------------------------------------------------------------------------
 HOSTILE = st.sampled_from(
     [float("nan"), float("inf"), -float("inf"), "nan", "inf", ".nan", "-inf", 0, 0.0, -1, -1.0e-3, 1e-300,
-     1e300, -1e300, 10**30, True, False, None, "", "on", "yes", [], {}, [0.0] * 1000, "x" * 10_000,
+     1e300, -1e300, 10**30, 10**400, True, False, None, "", "on", "yes", [], {}, [0.0] * 1000, "x" * 10_000,
      {"a": {"b": {"c": 1}}}, [[[[1.0]]]], "1e-3", "2024-01-01"]
 )  # fmt: skip
 VALUES = st.one_of(

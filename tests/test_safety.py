@@ -79,6 +79,7 @@ READER = {
     "range: a negative spacing": (TANK, ["particles.spacing=-0.01"], "particles.spacing: -0.01 is out of range"),
     "range: a step below the floor": (TANK, ["time.max_dt=1.0e-12"], "time.max_dt: 1e-12 is out of range"),
     "range: a negative seed": (TANK, ["seed=-1"], "seed: -1 is out of range"),
+    "range: an integer of 400 digits": (TANK, ["seed=1" + "0" * 400], "seed: an integer of 401 digits"),
     "range: a huge integer": (TANK, ["output.checkpoint={every_frames: 100000000000000000000000}"], "every_frames"),
     "names: '..'": (TANK, ["name=.."], "name: '..' is not a name"),
     "ignored: a clamp DFSPH has no use for": (
@@ -222,7 +223,7 @@ def test_a_run_folders_own_files_are_checked_before_use(case, finished, tmp_path
         else:
             from warpsph.batch import completed
 
-            assert completed(run, {}) is None  # a damaged manifest: the run is done again
+            assert completed(run, "") is None  # a damaged manifest: the run is done again
     assert tree(run) == before
 
 

@@ -80,7 +80,8 @@ def expand(path: Path) -> tuple[Sweep, list[dict]]:
     runs = []
     for params in sweep.points():
         scene = scene_with(base, {**sweep.common, **params}, f"{path} (run {params})")  # raises ConfigError
-        runs.append({"id": run_id(params), "params": params, "scene": scene.model_dump(mode="json")})
+        runs.append({"id": run_id(params), "params": params, "scene": scene.model_dump(mode="json"),
+                     "digest": scene.digest()})  # fmt: skip
     return sweep, runs
 
 
@@ -213,16 +214,16 @@ def resumable(out: Path, scene) -> bool:
     return True
 
 
-def completed(out: Path, scene: dict) -> dict | None:
-    """The manifest of a completed run of this very scene in ``out`` (else None: run it again)."""
+def completed(out: Path, digest: str) -> dict | None:
+    """The manifest of a completed run in ``out`` of the scene whose digest is ``digest`` (else None:
+    run it again)."""
     try:
         manifest = read_manifest(out)
     except ConfigError:  # a damaged manifest: the run is done again
         return None
     if manifest is None:
         return None
-    same = manifest.get("scene_sha256") == scene_from_dict(scene, str(out)).digest()
-    return manifest if manifest.get("status") == "completed" and same else None
+    return manifest if manifest.get("status") == "completed" and manifest.get("scene_sha256") == digest else None
 
 
 class BatchInterrupted(KeyboardInterrupt):
@@ -274,7 +275,7 @@ def run_batch(
     returns one record per run and writes ``summary.csv`` and ``summary.md``."""
     sweep, runs = expand(path)
     mode = "resume" if resume else "overwrite" if overwrite else "new"
-    digests = [(run["id"], scene_from_dict(run["scene"], run["id"]).digest()) for run in runs]
+    digests = [(run["id"], run["digest"]) for run in runs]
     with claim_group(out_root, sweep.name, "sweep", path, digests, mode, "batch"):
         return _run_sweep(sweep, runs, out_root / sweep.name, workers, dask, scheduler, resume, devices, progress)
 
@@ -285,7 +286,7 @@ def _run_sweep(sweep, runs, out, workers, dask, scheduler, resume, devices, prog
         run["out"] = str(out / run["id"])
         run["device"] = None  # the worker's
         run["resume"] = resume
-        if not (resume and completed(Path(run["out"]), run["scene"])):
+        if not (resume and completed(Path(run["out"]), run["digest"])):
             todo.append(run)
     records, interrupted = execute(todo, sweep.name, workers, dask, scheduler, progress, devices or ["cpu"])
     rows = []

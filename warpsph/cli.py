@@ -154,7 +154,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     if target == run:
         held = claim(run, "resume", "render")
     else:
-        held = claim(target, "overwrite" if args.overwrite else "new", "render --out")
+        again = "pass --overwrite to replace it whole, or choose another folder"
+        held = claim(target, "overwrite" if args.overwrite else "new", "render --out", again)
     with held:
         if target != run:  # what marks the folder as a render's, so that --overwrite may replace it
             atomic_write_json(target / "render.json", {"run": str(run), "frames": [k for k, _ in frames]})

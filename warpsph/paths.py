@@ -92,8 +92,13 @@ def contents(folder: Path) -> list[str]:
     return sorted(entry.name for entry in folder.iterdir() if entry.name != LOCK)
 
 
-def check_folder(folder: Path, mode: Mode, what: str, flag: str = "--overwrite") -> None:
-    """Refuse what ``mode`` may not write into (nothing is created or removed)."""
+AGAIN = "pass --overwrite to replace it whole, --resume to continue it, or choose another folder"
+"""How a run may go on in a folder that holds an earlier output."""
+
+
+def check_folder(folder: Path, mode: Mode, what: str, again: str = AGAIN) -> None:
+    """Refuse what ``mode`` may not write into (nothing is created or removed); ``again`` says how
+    the command may write there after all."""
     if folder.exists() and not folder.is_dir():
         raise ConfigError(f"{what}: {folder} is a file, not a folder; choose another output folder")
     entries = contents(folder)
@@ -113,11 +118,7 @@ def check_folder(folder: Path, mode: Mode, what: str, flag: str = "--overwrite")
             "link, or pass --overwrite to replace the run whole)"
         )
     if mode == "new":
-        raise ConfigError(
-            f"{what}: {folder} holds an earlier output; pass {flag} to replace it whole"
-            + (", --resume to continue it," if flag == "--overwrite" else "")
-            + " or choose another folder"
-        )
+        raise ConfigError(f"{what}: {folder} holds an earlier output; {again}")
 
 
 @dataclass
@@ -158,13 +159,13 @@ def lock(folder: Path, what: str) -> FolderLock:
     return FolderLock(folder, fd)
 
 
-def claim(folder: Path, mode: Mode, what: str, flag: str = "--overwrite") -> FolderLock:
+def claim(folder: Path, mode: Mode, what: str, again: str = AGAIN) -> FolderLock:
     """Lock ``folder`` for writing under ``mode``: checked again under the lock (another process may
     have written since), and with ``overwrite`` emptied of the earlier output (the lock stays)."""
-    check_folder(folder, mode, what, flag)
+    check_folder(folder, mode, what, again)
     held = lock(folder, what)
     try:
-        check_folder(folder, mode, what, flag)
+        check_folder(folder, mode, what, again)
         if mode == "overwrite":
             clear(folder)
     except BaseException:
@@ -209,7 +210,8 @@ def claim_group(
     folder = resolve(root, name, f"{what}: name")
     record = folder / f"{kind}.json"
     source = str(Path(source).resolve())
-    held = claim(folder, "reuse" if mode == "resume" else mode, what, "--resume to finish it, --overwrite")
+    again = "pass --resume to finish it, --overwrite to replace it whole, or choose another folder"
+    held = claim(folder, "reuse" if mode == "resume" else mode, what, again)
     try:
         if mode == "resume" and record.exists():
             earlier = read_json(record, f"the {kind}'s record").get("source")

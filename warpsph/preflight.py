@@ -59,7 +59,6 @@ def estimate(scene: Scene) -> Estimate:
     radius thick over its bounding box's surface), without sampling anything."""
     dx, h = scene.particles.spacing, scene.particles.support_radius
     fluid = sum(math.prod(math.floor((hi - lo) / dx) + 1 for lo, hi in zip(b.min, b.max)) for b in scene.fluid_blocks)
-    fluid = min(fluid, 2**62)  # a block of 1e18 particles is refused by its bytes, not by an overflow
     reserve = sum(e.flow_rate * max(e.end_time - e.start_time, 0.0) / dx**3 for e in scene.emitters)
     walls = 0.0
     if scene.container is not None:

@@ -253,7 +253,8 @@ def _format_error(error: ValidationError, source: str) -> str:
 
 
 def _non_finite(data: Any, path: str = "") -> tuple[str, float] | None:
-    """The first key (dotted path) whose number is NaN, infinite, or lost in float32, and its value."""
+    """The first key (dotted path) whose number is NaN, infinite, lost in float32, or an integer
+    beyond 64 bits, and its value."""
     stack = [(data, path)]
     while stack:
         item, at = stack.pop()
@@ -262,7 +263,7 @@ def _non_finite(data: Any, path: str = "") -> tuple[str, float] | None:
         ):
             return at, item
         if isinstance(item, int) and not isinstance(item, bool) and abs(item) > 2**63:
-            return at, float(item)
+            return at, item
         children = item.items() if isinstance(item, dict) else enumerate(item) if isinstance(item, list | tuple) else ()
         stack.extend((v, f"{at}.{k}" if at else str(k)) for k, v in children)
     return None
@@ -272,6 +273,11 @@ def _refuse_non_finite(data: Any, source: str) -> None:
     found = _non_finite(data)
     if found:
         key, value = found
+        if isinstance(value, int):  # too large for float32 and for a float64 to format
+            raise ConfigError(
+                f"{source}: {key}: an integer of {len(str(abs(value)))} digits is beyond what any key takes; give a "
+                "value in physical units (SI)"
+            )
         if not math.isfinite(value):
             raise ConfigError(f"{source}: {key}: {value} is not a finite number; give a finite value")
         raise ConfigError(

@@ -188,6 +188,7 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
         manifest["frames"] = first
         manifest["resumed_from_frame"] = run["frame"]
     every = scene.output.checkpoint.every_frames if scene.output.checkpoint else 0
+    solves = [""]  # the last frame's solve summary, for the log and the bar
 
     def output(index: int) -> None:
         t0 = time.perf_counter()
@@ -202,9 +203,10 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
             data = checkpoint.encode(solver, monitor, run)
             writer.checkpoint(checkpoint.path_of(out_dir, index), data, scene.output.checkpoint.keep)
         phases["output"] += time.perf_counter() - t0
+        solves[0] = solve_summary(solver)
         log.line(
-            f"frame {index}/{frames}: t = {solver.time:.6g} s, |ρ/ρ0−1| = {errors[-1]:.3e}, "
-            f"{solver.steps} steps, {time.perf_counter() - start:.1f} s {solve_summary(solver)}".rstrip()
+            f"frame {index}/{frames}: t = {times[-1]:.6g} s, |ρ/ρ0−1| = {errors[-1]:.3e}, "
+            f"{solver.steps} steps, {time.perf_counter() - start:.1f} s {solves[0]}".rstrip()
         )
 
     def finish(status: str, **extra) -> dict:
@@ -247,7 +249,7 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
                 finally:  # an interrupted frame's time counts too
                     phases["simulate"] += time.perf_counter() - t0
                 output(index)
-                bar.update(task, completed=solver.time, error=errors[-1], solves=solve_summary(solver))
+                bar.update(task, completed=times[-1], error=errors[-1], solves=solves[0])
         t0 = time.perf_counter()
         writer.close()
         phases["writer_drain"] = time.perf_counter() - t0  # waiting for the last frames to be written

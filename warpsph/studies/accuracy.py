@@ -133,7 +133,7 @@ def run_study(
 def _measure_study(path, study, specs, out, key, workers, dask, progress, mode) -> list[dict]:
     from warpsph.batch import completed, execute
 
-    done = {s["id"]: m for s in specs if mode == "resume" and (m := completed(Path(s["out"]), s["scene"]))}
+    done = {s["id"]: m for s in specs if mode == "resume" and (m := completed(Path(s["out"]), s["digest"]))}
     todo = [s for s in specs if s["id"] not in done]
     records, interrupted = execute(todo, study.name, workers, dask, progress=progress)
     records.update({run: {"status": "completed", **{k: m[k] for k in ("particles", "steps", "wall_time_s")}}

@@ -23,7 +23,7 @@ from warpsph.batch import execute
 from warpsph.config import NAME_PATTERN
 from warpsph.errors import ConfigError
 from warpsph.paths import Mode, claim_group
-from warpsph.reader import load_model, read_yaml, scene_from_dict, scene_with
+from warpsph.reader import load_model, read_yaml, scene_with
 
 
 class Case(BaseModel):
@@ -82,8 +82,8 @@ def run_cases(
             rows[name] = outcome({"status": "rejected", "diagnostic": str(exc)})
             continue
         specs.append({"id": name, "params": {}, "scene": scene.model_dump(mode="json"), "out": str(out / name),
-                      "device": "cpu", "resume": mode == "resume"})  # fmt: skip
-    digests = [(spec["id"], scene_from_dict(spec["scene"], spec["id"]).digest()) for spec in specs]
+                      "device": "cpu", "resume": mode == "resume", "digest": scene.digest()})  # fmt: skip
+    digests = [(spec["id"], spec["digest"]) for spec in specs]
     with claim_group(out.parent, out.name, "study", source, digests, mode, label):
         records, interrupted = execute(specs, label, workers, dask, progress=False)
     if interrupted:
