@@ -205,6 +205,13 @@ def sandbox_factory(tmp_path_factory, earlier):
     return make
 
 
+def output_root(value: str) -> str:
+    """The first folder of an ``output.directory`` given on the command line, as YAML reads it."""
+    with contextlib.suppress(yaml.YAMLError):
+        value = yaml.safe_load(value)
+    return str(value).strip().split("/")[0]
+
+
 def output_folder(text: str) -> str:
     try:
         data = yaml.safe_load(text)
@@ -287,7 +294,7 @@ def test_the_command_line_is_valid_or_one_line(sandbox_factory, sets, device, en
     args += [f"--device={device}"] if device is not None else ["--device=cpu"]
     args += [f"--end-time={end_time}"] if end_time is not None else ["--end-time=0.002"]
     box.call(args, bound_s=120)
-    roots = [str(v).strip().split("/")[0] for k, v in sets if k == "output.directory"]  # an output root named
+    roots = [output_root(v) for k, v in sets if k == "output.directory"]  # an output root the command line named
     assert not box.outside_writes({box.root / "outputs", *(box.root / r for r in roots if r)})
 
 
