@@ -424,11 +424,13 @@ def test_frames_are_the_same_with_checkpoints_and_formats_on_or_off(tmp_path):
 
 def test_ctrl_c_says_where_the_run_stopped_and_the_resume_repeats_the_uninterrupted_run(tmp_path):
     (tmp_path / "s.yaml").write_text(
-        SLAB + "output: {formats: [npz], fields: [velocity], checkpoint: {every_frames: 1}}\n"
+        SLAB + "output: {formats: [npz], fields: [velocity], checkpoint: {every_frames: 1, keep: 1000}}\n"
     )
-    assert main(["run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "full"), "--quiet"]) == 0
+    # ten frames after the first checkpoint, so that a fast machine is still running when it is seen
+    longer = "--set=time.end_time=0.22"
+    assert main(["run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "full"), "--quiet", longer]) == 0
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, "-m", "warpsph.cli", "run", str(tmp_path / "s.yaml"), "--out", "cut", "--quiet"]
+    cmd = [sys.executable, "-m", "warpsph.cli", "run", str(tmp_path / "s.yaml"), "--out", "cut", "--quiet", longer]
     process = subprocess.Popen(cmd, cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not (tmp_path / "cut" / "checkpoints" / "checkpoint_00001.npz").exists():
@@ -443,7 +445,7 @@ def test_ctrl_c_says_where_the_run_stopped_and_the_resume_repeats_the_uninterrup
     assert manifest["status"] == "interrupted" and manifest["phase_wall_time_s"]["simulate"] > 0.0
     assert main(["run", "--resume", str(tmp_path / "cut"), "--quiet"]) == 0
     full, cut = frames_of(tmp_path / "full"), frames_of(tmp_path / "cut")
-    assert len(full) == len(cut) == 5
+    assert len(full) == len(cut) == 12
     for (ta, xa, va), (tb, xb, vb) in zip(full, cut):
         assert ta == tb and np.array_equal(xa, xb) and np.array_equal(va, vb)
 
