@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import warp as wp
 
+from tests import scene_digest
 from warpsph.cli import main
 from warpsph.config import BoxContainer, CylinderContainer, Emitter
 from warpsph.core.boundaries import keep_inside_function
@@ -150,14 +151,15 @@ def test_missing_or_unreadable_mesh_is_one_line_exit_2(tmp_path, text, expected)
 
 
 @pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])
-def test_every_gallery_scene_validates_and_runs_a_few_steps(config, tmp_path):
+def test_every_gallery_scene_validates_and_runs_as_it_was_recorded(config, tmp_path):
+    """Its first 0.02 s give the same bits as when ``tests/data/scene_digests.json`` was recorded
+    (``python -m tests.scene_digest``), so a refactor that should change no result changes none."""
     assert main(["validate", str(config), "--out", str(tmp_path / "run")]) == 0
-    scene = load_scene(config, ["device=cpu", "output.formats=[npz]", "output.render=null"])
-    solver = build_solver(scene)
-    solver.advance_to(min(0.02, scene.time.end_time))
-    assert solver.steps > 0 or solver.count == 0
-    for name in ("position", "velocity"):
+    solver = scene_digest.scene_state(config)
+    assert solver.steps > 0 and solver.count > 0
+    for name in scene_digest.FIELDS:
         assert np.isfinite(solver.field(name)).all()
+    assert scene_digest.digest(solver) == scene_digest.recorded()[config.stem]
 
 
 @wp.kernel
