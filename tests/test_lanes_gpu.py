@@ -8,6 +8,7 @@ import warp as wp
 
 from warpsph.core import neighbors
 from warpsph.core.accelerations import acceleration_kernel, normals_kernel
+from warpsph.core.pairs import WallFields
 from warpsph.reader import scene_from_dict
 from warpsph.run import build_solver
 from warpsph.schemes.wcsph import density_kernel
@@ -38,22 +39,23 @@ def passes(sim, lanes: int) -> dict[str, np.ndarray]:
     """Density and pressure, normals and accelerations (with and without the pressure term), each pass
     at ``lanes`` threads a row on the same fields: the state of ``sim`` and its own one-thread ρ, p,
     n and wall sums, so that only the order of each pass's sums differs."""
-    st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.count
+    st, walls, nbrs, n = sim.state, sim.wall_fields, sim.neighbors.view, sim.count
     terms, params, out = sim.scheme.terms, sim.params, {}
     # the density pass reads its own output (ρ's last value, with the continuity equation), and adds
     # into the walls' sums, which the scheme clears first
     density, pressure, sums = wp.clone(st.density), wp.empty_like(st.pressure), wp.zeros_like(walls.sums)
+    own = WallFields()
+    own.x, own.v, own.psi, own.sums = walls.x, walls.v, walls.psi, sums
     wp.launch(density_kernel(terms, False, lanes), lanes * n,
-              inputs=(nbrs, st.x, st.v, walls.x, walls.v, walls.psi, params, sim.clock),
-              outputs=(density, pressure, sums))  # fmt: skip
+              inputs=(nbrs, st.fields(), own, params, sim.clock, sim.scheme.shares),
+              outputs=(density, pressure))  # fmt: skip
     normal = wp.empty_like(st.normal)
-    wp.launch(normals_kernel(False, lanes), lanes * n, inputs=(nbrs, st.x, st.density, params, normal))
+    wp.launch(normals_kernel(False, lanes), lanes * n, inputs=(nbrs, st.fields(), params, normal))
     out.update(density=density, pressure=pressure, wall_sums=sums, normal=normal)
     for with_pressure in (True, False):
         accel, stats = wp.empty_like(st.accel), wp.zeros_like(sim.stats)
         wp.launch(acceleration_kernel(terms, with_pressure, False, lanes), lanes * n,
-                  inputs=(nbrs, st.x, st.v, st.density, st.pressure, st.normal, walls.x, walls.v, walls.psi,
-                          walls.sums, params, sim.clock),
+                  inputs=(nbrs, st.fields(), walls, params, sim.clock),
                   outputs=(accel, stats))  # fmt: skip
         out[f"accel_{with_pressure}"], out[f"max_accel2_{with_pressure}"] = accel, stats[MAX_ACCEL2 : MAX_ACCEL2 + 1]
     rows = ("density", "pressure", "normal", "accel_True", "accel_False")  # per particle; the rest whole

@@ -263,7 +263,7 @@ def test_wall_forces_from_the_lists_equal_a_full_wall_pass(ramp, lists_kind):
     touched = np.unique(np.concatenate(lists(sim)[1]))
     assert len(touched) < 0.5 * len(wall_x)  # the lists skip most of the container's wall particles
     np.testing.assert_allclose(sim.field("density"), rho, rtol=1e-4)
-    sums = sim.walls.sums.numpy().astype(np.float64)
+    sums = sim.boundary.sums.numpy().astype(np.float64)
     touched_by_fluid = sums[:, 1] > 0
     np.testing.assert_array_equal(touched_by_fluid, den > 0)
     p_lists = np.maximum(sums[touched_by_fluid, 0] / sums[touched_by_fluid, 1], 0.0)

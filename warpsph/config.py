@@ -15,8 +15,10 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
+from warpsph import registry
+from warpsph.meshes import COORDINATE, read_mesh
+
 # Bounds of every number: far beyond any scene's physics, well inside float32 (and its squares)
-COORDINATE = 1.0e6  # m, m/s or m/s² per component
 Coordinate = Annotated[float, Field(ge=-COORDINATE, le=COORDINATE)]
 Vec3 = tuple[Coordinate, Coordinate, Coordinate]
 Length = Annotated[float, Field(ge=1.0e-6, le=COORDINATE)]  # m: a micrometre floor
@@ -179,8 +181,6 @@ class MeshContainer(Placement):
         path = Path(value) if Path(value).is_absolute() or base is None else Path(base) / value
         if not path.is_file():
             raise ValueError(f"mesh file {value!r} not found (looked at {path}); check the path")
-        from warpsph.meshes import read_mesh
-
         read_mesh(str(path.resolve()))  # a bad file is reported now, before anything runs
         return str(path.resolve())
 
@@ -296,10 +296,15 @@ class DFSPHSolve(_Model):
 
 
 class Physics(_Model):
-    solver: Literal["wcsph", "dfsph"] = "wcsph"
-    """Pressure scheme: weakly compressible SPH (an equation of state; the step bound by the sound
-    speed) or divergence-free SPH (Bender & Koschier 2015, 2017: pressure solved for a constant
-    density and a divergence-free velocity; the step bound by the flow speed)."""
+    solver: Annotated[str, Field(json_schema_extra={"enum": list(registry.SCHEMES)})] = "wcsph"
+    """Pressure scheme: ``wcsph``, weakly compressible SPH (an equation of state; the step bound by
+    the sound speed), or ``dfsph``, divergence-free SPH (Bender & Koschier 2015, 2017: pressure
+    solved for a constant density and a divergence-free velocity; the step bound by the flow speed)."""
+    boundary: Annotated[str | None, Field(json_schema_extra={"enum": [*registry.BOUNDARIES, None]})] = None
+    """How the container's wall particles push the fluid: ``adami2012``, at the pressure extrapolated
+    from the fluid around them, hydrostatics included (Adami, Hu & Adams 2012, eq. 27), or
+    ``akinci2012``, with the fluid particle's own pressure (Akinci et al. 2012, eq. 10); none given:
+    the scheme's own (WCSPH adami2012, DFSPH akinci2012). Needs a container."""
     dfsph: DFSPHSolve = DFSPHSolve()
     """When DFSPH's solves stop (``solver: dfsph`` only)."""
     rest_density: Annotated[float, Field(ge=1.0e-3, le=1.0e5)] = 1000.0
@@ -325,6 +330,24 @@ class Physics(_Model):
     equation (keeps free-surface particles at ρ0; drifts in jets and sprays)."""
     clamp_negative_pressure: bool = True
     """Set p = max(p, 0): free-surface particles lack neighbours and would otherwise attract."""
+
+    @model_validator(mode="after")
+    def _known_models(self) -> Physics:
+        for key, names, given in (
+            ("solver", registry.SCHEMES, self.solver),
+            ("boundary", registry.BOUNDARIES, self.boundary),
+        ):
+            if given is not None and given not in names:
+                raise ValueError(f"{key} {given!r} is none of {', '.join(names)}")
+        why = registry.UNPAIRED.get((self.solver, self.boundary_model))
+        if why is not None:
+            raise ValueError(f"boundary {self.boundary} does not pair with solver {self.solver}: {why}")
+        return self
+
+    @property
+    def boundary_model(self) -> str:
+        """The boundary model's name: the one given, or the scheme's own."""
+        return self.boundary or registry.DEFAULT_BOUNDARY[self.solver]
 
 
 class Particles(_Model):
@@ -562,6 +585,8 @@ class Scene(_Model):
                 "fluid_blocks: hydrostatic: true needs physics.density: continuity (a summation density is "
                 "recomputed from the positions)"
             )
+        if self.physics.boundary is not None and self.container is None:
+            raise ValueError("physics.boundary: a boundary model is how walls push; the scene has no container")
         if self.gates and self.container is None:
             raise ValueError("gates: a gate is a wall; the scene needs a container")
         thin = [

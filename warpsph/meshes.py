@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from warpsph.config import COORDINATE
 from warpsph.errors import ConfigError
+
+COORDINATE = 1.0e6  # m, m/s or m/s² per component: the largest coordinate a scene or mesh may give
 
 MAX_MESH_BYTES = 256 << 20
 MAX_TRIANGLES = 10_000_000

@@ -271,17 +271,17 @@ def preflight(
     Nothing is written."""
     import warp as wp
 
+    from warpsph import registry
     from warpsph.core.boundaries import periods
     from warpsph.core.terms import sound_speed
     from warpsph.device import resolve_device
-    from warpsph.schemes import scheme_class
     from warpsph.timestep import longest_step
 
     name = resolve_device(device or scene.device)
     target = wp.get_device(name)
     container = ContainerGeometry(scene.container, tuple(periods(scene))) if scene.container is not None else None
     check_resolution(scene, container)
-    scheme = scheme_class(scene.physics.solver)
+    scheme = registry.scheme(scene.physics.solver)
     speed = sound_speed(scene) if scheme.sound_speed is None else scheme.sound_speed
     frames, substeps = check_clock(scene, longest_step(scene, speed))
     check_nozzles(scene)

@@ -150,8 +150,8 @@ class Gates:
 class Walls:
     """Wall particles of the container (and its gates): positions x_b (m), velocities v_b (m/s,
     non-zero only for moving gates), Ψ_b (kg, Akinci 2012 eq. 5: ρ0/δ_b over the continued lattice
-    = the fluid particle mass), a cell table of them, and per-substep sums that schemes fill for
-    the walls their fluid touches (e.g. Adami 2012's extrapolated pressure)."""
+    = the fluid particle mass) and a cell table of them. What a boundary model gathers from the
+    fluid is the model's own (:mod:`warpsph.boundaries`)."""
 
     def __init__(self, scene: Scene, container: ContainerGeometry, mass: float, layout, device):
         spacing, h = scene.particles.spacing, scene.particles.support_radius
@@ -167,7 +167,6 @@ class Walls:
             self.x = wp.array(points, dtype=wp.vec3)
             self.v = wp.zeros(len(points), dtype=wp.vec3)
             self.psi = wp.full(len(points), mass, dtype=float)
-            self.sums = wp.zeros(len(points), dtype=wp.vec2)
             self.cells = CellGrid(layout, len(points), device)
             self.cells.build(self.x, len(points))
 
@@ -175,8 +174,8 @@ class Walls:
         return len(self.x)
 
     def nbytes(self) -> int:
-        """Device bytes of the wall particles: x, v, Ψ, the sums and the cell table's point arrays."""
-        return sum(a.capacity for a in (self.x, self.v, self.psi, self.sums)) + CELL_POINT_BYTES * len(self)
+        """Device bytes of the wall particles: x, v, Ψ and the cell table's point arrays."""
+        return sum(a.capacity for a in (self.x, self.v, self.psi)) + CELL_POINT_BYTES * len(self)
 
     def move_gates(self, clock: wp.array) -> None:
         """Place the gates at the clock's time (the neighbour lists' skin covers their motion)."""

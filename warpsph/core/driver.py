@@ -12,21 +12,22 @@ its lists; the frame's end is read from device memory, so the same graphs serve 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import warp as wp
 
+from warpsph import registry
 from warpsph.config import Scene
 from warpsph.core.boundaries import Walls, make_domain, periods
 from warpsph.core.cells import CPU_X_SPLIT, GridLayout
 from warpsph.core.emitters import EmitterSchedule
 from warpsph.core.integration import integrate_kernel
+from warpsph.core.interfaces import SchemeSetup
 from warpsph.core.neighbors import NeighborSearch, account_move
+from warpsph.core.pairs import WallFields
 from warpsph.core.state import ParticleState
 from warpsph.core.terms import Terms, make_params, sound_speed, whole_blocks
 from warpsph.device import resolve_device
-from warpsph.schemes import SchemeSetup, scheme_class
 from warpsph.shapes import ContainerGeometry, Shape
 from warpsph.timestep import TimeStepLimits, advance_clock, choose_time_step
 
@@ -50,16 +51,6 @@ def account_travel_and_choose_time_step(
     saves a one-thread launch a substep."""
     account_move(stats, clock, 1, motion, stale, totals)
     advance_clock(stats, clock, limits)
-
-
-@dataclass
-class WallArrays:
-    """What the scheme's kernels read of the walls (placeholders of one row without walls)."""
-
-    x: wp.array
-    v: wp.array
-    psi: wp.array
-    sums: wp.array
 
 
 class Simulation:
@@ -93,7 +84,7 @@ class Simulation:
         with wp.ScopedDevice(self.device):
             # Start at rest density (or the blocks' hydrostatic density): the continuity equation then
             # keeps free-surface particles from being under-dense (a summation density would make them so).
-            scheme = scheme_class(scene.physics.solver)
+            scheme = registry.scheme(scene.physics.solver)
             self.state = ParticleState(
                 positions, velocities, densities, capacity, self.device, normals=self.terms.surface_tension,
                 scalars=scheme.SCALARS,
@@ -102,15 +93,18 @@ class Simulation:
             speed2 = max([speed2] + [float(e.velocity @ e.velocity) for e in self.emitters])
             self.stats = wp.array([speed2, 0.0], dtype=float)
             self.clock = wp.zeros(4, dtype=wp.float64)  # t, Δt, t_end, Δt before the frame's end cut it (s)
-            self.walls = None
+            self.walls, self.boundary = None, None
             self.shape, self.wall_thickness = Shape(), 0.0
+            self.wall_fields = WallFields()  # what the passes read of the walls (one placeholder row without)
             if container is not None:
                 self.walls = Walls(scene, container, self.params.mass, layout, self.device)
+                self.boundary = registry.boundary(self.terms.boundary).create(len(self.walls), self.device)
                 self.shape, self.wall_thickness = self.walls.shape, self.walls.thickness
-                self.walls_view = WallArrays(self.walls.x, self.walls.v, self.walls.psi, self.walls.sums)
+                self.wall_fields.x, self.wall_fields.v = self.walls.x, self.walls.v
+                self.wall_fields.psi, self.wall_fields.sums = self.walls.psi, self.boundary.sums
             else:
-                one = (wp.zeros(1, dtype=wp.vec3), wp.zeros(1, dtype=wp.vec3), wp.zeros(1, dtype=float))
-                self.walls_view = WallArrays(*one, wp.zeros(1, dtype=wp.vec2))
+                self.wall_fields.x, self.wall_fields.v = wp.zeros(1, dtype=wp.vec3), wp.zeros(1, dtype=wp.vec3)
+                self.wall_fields.psi, self.wall_fields.sums = wp.zeros(1, dtype=float), wp.zeros(1, dtype=wp.vec2)
             gate_speed = max((float(np.linalg.norm(g.velocity)) for g in scene.gates), default=0.0)
             self.neighbors = NeighborSearch(layout, h, capacity, self.device, gate_speed, spacing=spacing)
             setup = SchemeSetup(self.terms, scene.physics, self.neighbors.half, self.state, self.device, pressures)
@@ -371,5 +365,7 @@ class Simulation:
     def nbytes_per_particle(self) -> float:
         """Device bytes per fluid particle (of the capacity): the state, the neighbour search and
         the walls' share (the cell table's buckets aside: a fixed table, ``GridLayout.buckets``)."""
-        walls = self.walls.nbytes() / max(self.capacity, 1) if self.walls is not None else 0.0
+        walls = 0.0
+        if self.walls is not None:
+            walls = (self.walls.nbytes() + self.boundary.sums.capacity) / max(self.capacity, 1)
         return self.state.nbytes_per_particle() + self.neighbors.nbytes_per_particle() + walls

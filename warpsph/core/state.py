@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 import warp as wp
 
+from warpsph.core.pairs import FluidFields
+
 FIELDS = {"position": "x", "velocity": "v", "density": "density", "pressure": "pressure",
           "acceleration": "accel", "id": "ids"}  # fmt: skip
 
@@ -52,6 +54,23 @@ class ParticleState:
             self.scalars = {name: wp.zeros(capacity, dtype=float) for name in scalars}
             self._id_scratch = wp.empty_like(self.ids)
             self._saved = tuple(wp.empty_like(a) for a in self.carried())
+        self._fields: dict[int, FluidFields] = {}
+
+    def fields(self, kappa: wp.array | None = None) -> FluidFields:
+        """The state's arrays as the passes read them (:class:`~warpsph.core.pairs.FluidFields`),
+        with ``kappa`` as the κ a solve's pass reads; made once for each ``kappa`` (the arrays never
+        change, see :meth:`reorder`)."""
+        key = id(kappa)
+        if key not in self._fields:
+            fields = FluidFields()
+            fields.x, fields.v, fields.accel = self.x, self.v, self.accel
+            fields.density, fields.pressure = self.density, self.pressure
+            if self.normal is not None:
+                fields.normal = self.normal
+            if kappa is not None:
+                fields.kappa = kappa
+            self._fields[key] = fields
+        return self._fields[key]
 
     def carried(self) -> tuple[wp.array, ...]:
         """The arrays that travel with the particles: gathered in cell order, saved, checkpointed."""

@@ -40,7 +40,7 @@ class Terms:
     artificial_viscosity: bool
     surface_tension: bool
     surface_only: bool
-    boundary: bool
+    boundary: str | None  # the walls' boundary model (physics.boundary), None without walls
     wall_friction: bool
     moving_walls: bool
     summation: bool
@@ -58,7 +58,7 @@ class Terms:
             artificial_viscosity=phys.artificial_viscosity > 0.0,
             surface_tension=st is not None and st.coefficient > 0.0,
             surface_only=st is not None and st.surface_only,
-            boundary=walls,
+            boundary=phys.boundary_model if walls else None,
             wall_friction=walls and phys.wall_friction > 0.0,
             moving_walls=walls and bool(scene.gates),
             summation=phys.density == "summation",

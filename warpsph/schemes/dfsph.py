@@ -43,10 +43,20 @@ import warp as wp
 
 from warpsph.config import DFSPHSolve
 from warpsph.core.accelerations import acceleration_kernel, normals_kernel
-from warpsph.core.neighbors import Neighbors, fluid_count, fluid_neighbor_pair, separation, wall_count, wall_neighbor
+from warpsph.core.interfaces import SchemeSetup
+from warpsph.core.neighbors import Neighbors
+from warpsph.core.pairs import (
+    FluidFields,
+    FluidPoint,
+    WallFields,
+    WallPoint,
+    fluid_gather,
+    fluid_sum,
+    wall_gather,
+    wall_sum,
+)
 from warpsph.core.terms import SphParams, Terms
 from warpsph.kernels import density_rate_share, spiky, spiky_gradient, spiky_gradient_at
-from warpsph.schemes import SchemeSetup
 from warpsph.schemes.solve import IterativeSolve, SolveControl, begin_solve, decide, warm_start
 
 # Jacobi relaxation ω, as IISPH's (Ihmsen et al. 2014, ω = 0.5); ω = 1 diverges here with the spiky gradient
@@ -54,96 +64,103 @@ RELAXATION = wp.constant(0.5)
 MIN_NEIGHBOURS = wp.constant(20)  # 3-D; fewer within h: no divergence correction (as SPlisHSPlasH)
 FACTOR_FLOOR = wp.constant(1.0e-9)  # of (|Σ m∇W|² + Σ|m∇W|²) ρ0⁻² h² below which α_i = 0 (no neighbours)
 
+FactorSums = wp.types.vector(length=6, dtype=float)
+"""(ρ, Σ ∇ (3), Σ |∇|², neighbours) of the density pass: for a fluid neighbour (m W, m ∇W, |m ∇W|², 1);
+for a wall particle (Ψ W, Ψ ∇W, Ψ v_b·∇W, 1)."""
+
+
+@wp.func
+def fluid_factor_shares(d: wp.vec3, own: FluidPoint, other: FluidPoint, params: SphParams):
+    """A fluid neighbour's (m W, m ∇W, |m ∇W|², 1) within h, and the opposite for row j (−∇W); 0 beyond."""
+    h, m = params.support_radius, params.mass
+    share = FactorSums()
+    back = FactorSums()
+    r2 = wp.dot(d, d)
+    if r2 < h * h:
+        r = wp.sqrt(r2)
+        w = m * spiky(r, h)
+        g = m * params.gradient_scale * spiky_gradient(d, r, h)
+        share = FactorSums(w, g[0], g[1], g[2], wp.dot(g, g), 1.0)
+        back = FactorSums(w, -g[0], -g[1], -g[2], wp.dot(g, g), 1.0)
+    return share, back
+
+
+@wp.func
+def wall_factor_shares(d: wp.vec3, own: FluidPoint, wall: WallPoint, params: SphParams):
+    """A wall particle's (Ψ W, Ψ ∇W, Ψ v_b·∇W, 1) within h; 0 beyond."""
+    h = params.support_radius
+    share = FactorSums()
+    r2 = wp.dot(d, d)
+    if r2 < h * h:
+        r = wp.sqrt(r2)
+        g = wall.psi * params.gradient_scale * spiky_gradient(d, r, h)
+        share = FactorSums(wall.psi * spiky(r, h), g[0], g[1], g[2], wp.dot(wall.v, g), 1.0)
+    return share, share
+
 
 @functools.cache
 def density_factor_kernel(boundary: bool, half: bool) -> wp.Kernel:
     """ρ_i = m W(0) + Σ_j m W_ij + Σ_b Ψ_b W_ib (kg/m³, spiky, as WCSPH), the factor α_i (m⁸/kg²,
     Bender & Koschier 2017 eq. 9 with m_j ∇W_ij in place of their volume-weighted gradient), the
     neighbours within h, and the walls' sums the solves reuse: ``wall_gradient`` Σ_b Ψ_b ∇W_ib
-    (kg/m⁴) and ``wall_flux`` Σ_b Ψ_b v_b·∇W_ib (kg/m³/s; gates move, walls do not). ``half``:
-    ``density``, ``gradient_sum`` (vec3), ``alpha`` and ``neighbours`` start zeroed and collect the
-    shares of earlier rows."""
+    (kg/m⁴) and ``wall_flux`` Σ_b Ψ_b v_b·∇W_ib (kg/m³/s; gates move, walls do not). Each sum is
+    taken neighbour by neighbour in list order. ``half``: ``shares`` starts zeroed and collects
+    the :data:`FactorSums` of earlier rows."""
+    gather = fluid_gather()
+    over_fluid = fluid_sum(gather, fluid_factor_shares, half, in_order=True)
+    over_walls = wall_sum(wall_gather("v"), wall_factor_shares, half)
 
     @wp.kernel(enable_backward=False, module="unique")
     def density_and_factor(
         nbrs: Neighbors,
-        x: wp.array(dtype=wp.vec3),
-        wall_x: wp.array(dtype=wp.vec3),
-        wall_v: wp.array(dtype=wp.vec3),
-        wall_psi: wp.array(dtype=float),
+        fluid: FluidFields,
+        walls: WallFields,
         params: SphParams,
+        shares: wp.array(dtype=FactorSums),
         density: wp.array(dtype=float),
-        gradient_sum: wp.array(dtype=wp.vec3),
         alpha: wp.array(dtype=float),
         neighbours: wp.array(dtype=int),
         wall_gradient: wp.array(dtype=wp.vec3),
         wall_flux: wp.array(dtype=float),
     ):
         i = wp.tid()
-        xi = x[i]
-        h, m = params.support_radius, params.mass
-        rho = m * spiky(0.0, h)
-        grad = wp.vec3(0.0)
-        squares = float(0.0)
-        count = int(0)
+        own = wp.static(gather)(fluid, i)
+        h = params.support_radius
+        total = FactorSums()
         if wp.static(half):
-            rho += density[i]
-            grad = gradient_sum[i]
-            squares = alpha[i]
-            count = neighbours[i]
-        c = fluid_count(nbrs, i)
-        for s in range(0, c, 2):  # two neighbours a turn, both read before either is used
-            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
-            x0 = x[j0]
-            x1 = x[j1]
-            for k in range(2):
-                j = j0
-                xj = x0
-                if k == 1:
-                    j = j1
-                    xj = x1
-                d = separation(nbrs, xi, xj)
-                r2 = wp.dot(d, d)
-                if r2 < h * h and (k == 0 or w1 > 0.0):
-                    r = wp.sqrt(r2)
-                    w = m * spiky(r, h)
-                    g = m * params.gradient_scale * spiky_gradient(d, r, h)
-                    rho += w
-                    grad += g
-                    squares += wp.dot(g, g)
-                    count += 1
-                    if wp.static(half):
-                        wp.atomic_add(density, j, w)
-                        wp.atomic_sub(gradient_sum, j, g)
-                        wp.atomic_add(alpha, j, wp.dot(g, g))
-                        wp.atomic_add(neighbours, j, 1)
+            total = shares[i]
+        total[0] = params.mass * spiky(0.0, h) + total[0]
+        total = over_fluid(nbrs, i, 0, own, fluid, params, total, FactorSums(), shares)
+        rho = total[0]
+        grad = wp.vec3(total[1], total[2], total[3])
+        count = total[5]
         if wp.static(boundary):
-            walls = wp.vec3(0.0)
-            flux = float(0.0)
-            for s in range(wall_count(nbrs, i)):
-                b = wall_neighbor(nbrs, i, s)
-                d = separation(nbrs, xi, wall_x[b])
-                r2 = wp.dot(d, d)
-                if r2 < h * h:
-                    r = wp.sqrt(r2)
-                    rho += wall_psi[b] * spiky(r, h)
-                    g = wall_psi[b] * params.gradient_scale * spiky_gradient(d, r, h)
-                    walls += g
-                    flux += wp.dot(wall_v[b], g)
-                    count += 1
-            grad += walls
-            wall_gradient[i] = walls
-            wall_flux[i] = flux
-        denominator = wp.dot(grad, grad) + squares
+            walled = over_walls(nbrs, i, 0, own, walls, params, FactorSums(rho, 0.0, 0.0, 0.0, 0.0, count),
+                                FactorSums(), shares)  # fmt: skip
+            rho = walled[0]
+            count = walled[5]
+            walls_sum = wp.vec3(walled[1], walled[2], walled[3])
+            grad += walls_sum
+            wall_gradient[i] = walls_sum
+            wall_flux[i] = walled[4]
+        denominator = wp.dot(grad, grad) + total[4]
         a = float(0.0)
         scale = params.rest_density / h  # |m ∇W| ~ ρ0/h
         if denominator > FACTOR_FLOOR * scale * scale:
             a = 1.0 / denominator
         density[i] = rho
         alpha[i] = a
-        neighbours[i] = count
+        neighbours[i] = int(count)
 
     return density_and_factor
+
+
+@wp.func
+def rate_shares(d: wp.vec3, own: FluidPoint, other: FluidPoint, params: SphParams):
+    """Fluid neighbour j's share of Dρ_i/Dt (kg/m³/s) for the velocities read (v + ahead·a), the
+    same from both sides."""
+    share = density_rate_share(d, own.v - other.v, params.mass, params.gradient_scale, params.support_radius)
+    return share, share
 
 
 @functools.cache
@@ -159,13 +176,13 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
     The walls' part of the rate is u_i·Σ_b Ψ_b ∇W_ib − Σ_b Ψ_b v_b·∇W_ib from the step's sums.
     ``half``: ``delta`` starts zeroed and collects the rate shares of earlier rows (each pair's
     share is the same from both sides)."""
+    gather = fluid_gather("v") if divergence else fluid_gather("v", "accel")
+    over_fluid = fluid_sum(gather, rate_shares, half)
 
     @wp.kernel(enable_backward=False, module="unique")
     def solve_residual(
         nbrs: Neighbors,
-        x: wp.array(dtype=wp.vec3),
-        v: wp.array(dtype=wp.vec3),
-        accel: wp.array(dtype=wp.vec3),
+        moving: FluidFields,
         wall_gradient: wp.array(dtype=wp.vec3),
         wall_flux: wp.array(dtype=float),
         params: SphParams,
@@ -181,31 +198,16 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
         previous: wp.array(dtype=float),
     ):
         i = wp.tid()
-        xi = x[i]
-        h, m = params.support_radius, params.mass
         dt = float(clock[1])
-        c = float(0.0)
-        if wp.static(not divergence):
-            c = dt
-        ui = v[i] + c * accel[i]
+        fluid = moving
+        fluid.ahead = dt
+        own = wp.static(gather)(fluid, i)
         rate = float(0.0)
         if wp.static(half):
             rate = delta[i]
-        count = fluid_count(nbrs, i)
-        for s in range(0, count, 2):  # two neighbours a turn, both read before either is used
-            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, count)
-            x0 = x[j0]
-            x1 = x[j1]
-            u0 = v[j0] + c * accel[j0]
-            u1 = v[j1] + c * accel[j1]
-            share0 = density_rate_share(separation(nbrs, xi, x0), ui - u0, m, params.gradient_scale, h)
-            share1 = w1 * density_rate_share(separation(nbrs, xi, x1), ui - u1, m, params.gradient_scale, h)
-            rate += share0 + share1
-            if wp.static(half):
-                wp.atomic_add(delta, j0, share0)
-                wp.atomic_add(delta, j1, share1)
+        rate = over_fluid(nbrs, i, 0, own, fluid, params, rate, float(0.0), delta)
         if wp.static(boundary):
-            rate += wp.dot(ui, wall_gradient[i]) - wall_flux[i]
+            rate += wp.dot(own.v, wall_gradient[i]) - wall_flux[i]
         # projected Jacobi: κ_i + δ_i = max(κ_i + e_i α_i (/Δt²), 0), so a warm start that was too
         # strong is taken back where the fluid now expands, and κ never pulls (p ≥ 0)
         k = kappa[i]
@@ -237,47 +239,46 @@ def residual_kernel(divergence: bool, boundary: bool, half: bool) -> wp.Kernel:
     return solve_residual
 
 
+@wp.func
+def pressure_change_shares(d: wp.vec3, own: FluidPoint, other: FluidPoint, params: SphParams):
+    """−m (κ_i + κ_j) ∇W_ij for row i and its opposite for row j (0 where both κ are 0)."""
+    f = wp.vec3(0.0)
+    if own.kappa != 0.0 or other.kappa != 0.0:
+        f = (
+            params.mass
+            * (own.kappa + other.kappa)
+            * params.gradient_scale
+            * spiky_gradient_at(d, params.support_radius)
+        )
+    return -f, f
+
+
 @functools.cache
 def pressure_change_kernel(boundary: bool, half: bool) -> wp.Kernel:
-    """target_i −= Σ_j m (κ_i + κ_j) ∇W_ij + κ_i Σ_b Ψ_b ∇W_ib for κ = ``kappa``: the pressure
+    """target_i −= Σ_j m (κ_i + κ_j) ∇W_ij + κ_i Σ_b Ψ_b ∇W_ib for κ = ``fluid.kappa``: the pressure
     acceleration (m/s², target a, κ in p/ρ² units) or the divergence solve's velocity change (m/s,
     target v). Bender & Koschier 2017 eqs. 11 and 14 (symmetric, so momentum is kept).
     ``half``: the opposite share goes to the later row, which has not run yet. Nothing while the
     solve's ``go`` flag is down (a step of no time, see :func:`begin_solve`)."""
+    gather = fluid_gather("kappa")
+    over_fluid = fluid_sum(gather, pressure_change_shares, half)
 
     @wp.kernel(enable_backward=False, module="unique")
     def pressure_change(
         nbrs: Neighbors,
-        x: wp.array(dtype=wp.vec3),
+        fluid: FluidFields,
         wall_gradient: wp.array(dtype=wp.vec3),
         params: SphParams,
-        kappa: wp.array(dtype=float),
         go: wp.array(dtype=int),
         target: wp.array(dtype=wp.vec3),
     ):
         i = wp.tid()
         if go[0] == 0:  # an idle step (the frame's end reached): no change
             return
-        xi = x[i]
-        ki = kappa[i]
-        h, m = params.support_radius, params.mass
-        change = wp.vec3(0.0)
-        c = fluid_count(nbrs, i)
-        for s in range(0, c, 2):  # two neighbours a turn, both read before either is used
-            j0, j1, w1 = fluid_neighbor_pair(nbrs, i, s, c)
-            k0 = kappa[j0]
-            k1 = w1 * kappa[j1]
-            if ki != 0.0 or k0 != 0.0 or k1 != 0.0:
-                x0 = x[j0]
-                x1 = x[j1]
-                f0 = m * (ki + k0) * params.gradient_scale * spiky_gradient_at(separation(nbrs, xi, x0), h)
-                f1 = w1 * m * (ki + k1) * params.gradient_scale * spiky_gradient_at(separation(nbrs, xi, x1), h)
-                change -= f0 + f1
-                if wp.static(half):
-                    wp.atomic_add(target, j0, f0)
-                    wp.atomic_add(target, j1, f1)
+        own = wp.static(gather)(fluid, i)
+        change = over_fluid(nbrs, i, 0, own, fluid, params, wp.vec3(0.0), wp.vec3(0.0), target)
         if wp.static(boundary):
-            change -= ki * wall_gradient[i]
+            change -= own.kappa * wall_gradient[i]
         target[i] = target[i] + change
 
     return pressure_change
@@ -296,12 +297,14 @@ class DFSPH:
     ):  # fmt: skip
         """``pressures`` (Pa, per active particle): a start in hydrostatic balance, κ = p/ρ0²."""
         self.terms, self.half, self.settings, self.rest_density = terms, half, settings, rest_density
-        boundary = terms.boundary
+        boundary = terms.boundary is not None
         self._factor = density_factor_kernel(boundary, half)
         self._change = pressure_change_kernel(boundary, half)
         with wp.ScopedDevice(device):
             self.alpha = wp.zeros(state.capacity, dtype=float)
             self.neighbours = wp.zeros(state.capacity, dtype=int)
+            # the density pass's sums of earlier rows (half lists): its own scratch
+            self.factor_shares = wp.zeros(state.capacity if half else 1, dtype=FactorSums)
             # Σ_b Ψ_b ∇W_ib and Σ_b Ψ_b v_b·∇W_ib, once per step: the solves' iterations need no wall loop
             walled = state.capacity if boundary else 1
             self.wall_gradient = wp.zeros(walled, dtype=wp.vec3)
@@ -342,20 +345,20 @@ class DFSPH:
 
     def accelerations(self, sim) -> None:
         """ρ, α, the divergence-free solve on v, then the non-pressure accelerations in ``accel``."""
-        st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.state.count
+        st, nbrs, n = sim.state, sim.neighbors.view, sim.state.count
         lanes = sim.neighbors.lanes(n)
+        fluid = st.fields()
         if self.half:
-            for array in (st.density, st.accel, self.alpha, self.neighbours):
-                array.zero_()
+            self.factor_shares.zero_()
         wp.launch(
-            self._factor, n, inputs=(nbrs, st.x, walls.x, walls.v, walls.psi, sim.params),
-            outputs=(st.density, st.accel, self.alpha, self.neighbours, self.wall_gradient, self.wall_flux),
+            self._factor, n, inputs=(nbrs, fluid, sim.wall_fields, sim.params, self.factor_shares),
+            outputs=(st.density, self.alpha, self.neighbours, self.wall_gradient, self.wall_flux),
         )  # fmt: skip
         if self.terms.surface_tension:
             if self.half:
                 st.normal.zero_()
             normals = normals_kernel(self.half, lanes)
-            wp.launch(normals, lanes * n, inputs=(nbrs, st.x, st.density, sim.params, st.normal))
+            wp.launch(normals, lanes * n, inputs=(nbrs, fluid, sim.params, st.normal))
         if self.settings.divergence:
             self._solve(sim, self.divergence_solve, st.v)
         if self.half:
@@ -363,10 +366,9 @@ class DFSPH:
         wp.launch(
             acceleration_kernel(self.terms, False, self.half, lanes),
             lanes * n,
-            inputs=(nbrs, st.x, st.v, st.density, st.pressure, st.normal, walls.x, walls.v, walls.psi, walls.sums,
-                    sim.params, sim.clock),
+            inputs=(nbrs, fluid, sim.wall_fields, sim.params, sim.clock),
             outputs=(st.accel, sim.stats),
-        )  # fmt: skip
+        )
 
     def correct(self, sim) -> None:
         """The constant-density solve, with this step's Δt: the pressure acceleration added to ``accel``."""
@@ -380,12 +382,13 @@ class DFSPH:
         leaves (it counts compression only) then builds up from step to step, and a tank at rest
         ends far off ρ0 g d (``physics.dfsph.warm_start``, docs/validation.md)."""
         st, nbrs, n = sim.state, sim.neighbors.view, sim.state.count
-        change_inputs = (nbrs, st.x, self.wall_gradient, sim.params)
         divergence = int(solve is self.divergence_solve)
         wp.launch(begin_solve, 1, inputs=(sim.clock, divergence), outputs=(solve.iteration, solve.go, solve.weight))
         if self.settings.warm_start != 1.0:
             wp.launch(warm_start, n, inputs=(self.settings.warm_start, solve.go), outputs=(solve.kappa,))
-        wp.launch(self._change, n, inputs=(*change_inputs, solve.kappa, solve.go), outputs=(target,))
+        change = (nbrs, st.fields(kappa=solve.kappa), self.wall_gradient, sim.params, solve.go)
+        wp.launch(self._change, n, inputs=change, outputs=(target,))
+        step = (nbrs, st.fields(kappa=solve.delta), self.wall_gradient, sim.params, solve.go)
 
         def iterate() -> None:
             if self.half:
@@ -393,11 +396,11 @@ class DFSPH:
             wp.launch(
                 solve.residual,
                 n,
-                inputs=(nbrs, st.x, st.v, st.accel, self.wall_gradient, self.wall_flux, sim.params, sim.clock,
+                inputs=(nbrs, st.fields(), self.wall_gradient, self.wall_flux, sim.params, sim.clock,
                         st.density, self.alpha, self.neighbours, solve.weight),
                 outputs=(solve.kappa, solve.delta, st.pressure, solve.error, solve.previous),
             )  # fmt: skip
-            wp.launch(self._change, n, inputs=(*change_inputs, solve.delta, solve.go), outputs=(target,))
+            wp.launch(self._change, n, inputs=step, outputs=(target,))
             wp.launch(
                 decide, 1, inputs=(solve.error, n, solve.control),
                 outputs=(solve.iteration, solve.go, solve.totals, solve.last_error, solve.weight),

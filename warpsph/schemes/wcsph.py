@@ -12,42 +12,43 @@ import functools
 
 import warp as wp
 
+from warpsph import registry
 from warpsph.core.accelerations import acceleration_kernel, normals_kernel
-from warpsph.core.neighbors import (
-    Neighbors,
-    fluid_count,
-    fluid_neighbor_quad,
-    lane_group_sum,
-    neighbours_a_turn,
-    row_of_thread,
-    separation,
-    wall_count,
-    wall_neighbor_pair,
-    wall_pair_state,
+from warpsph.core.interfaces import SchemeSetup
+from warpsph.core.neighbors import Neighbors, lane_group_sum, neighbours_a_turn, row_of_thread
+from warpsph.core.pairs import (
+    FluidFields,
+    FluidPoint,
+    WallFields,
+    WallPoint,
+    fluid_gather,
+    fluid_sum,
+    wall_gather,
+    wall_sum,
 )
 from warpsph.core.terms import SphParams, Terms, ramped_gravity
-from warpsph.forces.boundary_adami2012 import wall_pressure_term
 from warpsph.forces.pressure import linear_pressure, tait_pressure
 from warpsph.kernels import density_rate_share, spiky
-from warpsph.schemes import SchemeSetup
 
 
 @functools.cache
 def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
-    """ρ_i of every fluid particle, then p_i from the EOS (Pa), then p_i's share of the pressure of
-    each wall particle within h (Adami 2012 eq. 27, gravity ramped as the fluid feels it).
+    """ρ_i of every fluid particle, then p_i from the EOS (Pa), then what the boundary model gathers
+    from it (Adami 2012: p_i's share of the pressure of each wall particle within h, eq. 27, gravity
+    ramped as the fluid feels it).
 
     ``summation``: ρ_i = m W(0) + Σ_j m W_ij + Σ_b Ψ_b W_ib (Müller 2003 eq. 3; Akinci 2012 eq. 6)
     with the spiky kernel, whose gradient the pressure force uses: the pair is energy-consistent.
     (Poly6 density with a spiky pressure gradient is not, and blew a tank at rest apart within 0.2 s.)
     ``continuity``: ρ_i ← ρ_i + Δt [Σ_j m (v_i − v_j)·∇W_ij + Σ_b Ψ_b (v_i − v_b)·∇W_ib] (Monaghan
     1992, eq. 2.15), Δt = clock[1] being the step that just moved the particles with these velocities.
-    ``half`` (pairs listed once, threads run in order): ``pressure`` starts zeroed and collects the
-    pair shares of earlier rows (each share is the same from both sides) until the row's own p.
+    ``half`` (pairs listed once, threads run in order): ``shares`` starts zeroed and collects the
+    pair shares of earlier rows (each share is the same from both sides).
     ``lanes`` threads share a row (:func:`~warpsph.core.neighbors.row_of_thread`).
     """
-    tait, clamp, boundary, summation = terms.tait, terms.clamp_negative_pressure, terms.boundary, terms.summation
-    turn = neighbours_a_turn(half)
+    tait, clamp, summation = terms.tait, terms.clamp_negative_pressure, terms.summation
+    model = registry.boundary(terms.boundary) if terms.boundary else None
+    reads = () if summation else ("v",)  # a summation reads positions only
 
     @wp.func
     def density_share(d: wp.vec3, v_ij: wp.vec3, mass: float, params: SphParams):
@@ -59,67 +60,44 @@ def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
             return mass * spiky(wp.length(d), h)
         return density_rate_share(d, v_ij, mass, params.gradient_scale, h)
 
+    @wp.func
+    def fluid_share(d: wp.vec3, own: FluidPoint, other: FluidPoint, params: SphParams):
+        share = density_share(d, own.v - other.v, params.mass, params)
+        return share, share
+
+    @wp.func
+    def wall_share(d: wp.vec3, own: FluidPoint, wall: WallPoint, params: SphParams):
+        share = density_share(d, own.v - wall.v, wall.psi, params)
+        return share, share
+
+    over_fluid = fluid_sum(fluid_gather(*reads), fluid_share, half, lanes, neighbours_a_turn(half))
+    over_walls = wall_sum(wall_gather(*reads), wall_share, half, lanes)
+    gathers = model is not None and model.pressure_share is not None
+    scatter = wall_sum(wall_gather(), model.pressure_share, half, lanes, scatter=True) if gathers else None
+
     @wp.kernel(enable_backward=False, module="unique")
     def density_and_pressure(
         nbrs: Neighbors,
-        x: wp.array(dtype=wp.vec3),
-        v: wp.array(dtype=wp.vec3),
-        wall_x: wp.array(dtype=wp.vec3),
-        wall_v: wp.array(dtype=wp.vec3),
-        wall_psi: wp.array(dtype=float),
+        fluid: FluidFields,
+        walls: WallFields,
         params: SphParams,
         clock: wp.array(dtype=wp.float64),
+        shares: wp.array(dtype=float),
         density: wp.array(dtype=float),
         pressure: wp.array(dtype=float),
-        wall_sums: wp.array(dtype=wp.vec2),
     ):
         i, lane = row_of_thread(wp.tid(), lanes)
-        xi = x[i]
-        vi = v[i]
+        own = wp.static(fluid_gather(*reads))(fluid, i)
         h = params.support_radius
         rho = float(0.0)
         if wp.static(summation):
             if lane == 0:
                 rho = params.mass * spiky(0.0, h)
         if wp.static(half):
-            rho += pressure[i]
-        c = fluid_count(nbrs, i)
-        for s in range(lane * turn, c, lanes * turn):  # the turn's neighbours all read before any is used
-            j0, j1, j2, j3, w1, w2, w3 = fluid_neighbor_quad(nbrs, i, s, c)
-            x0 = x[j0]
-            x1 = x[j1]
-            v0 = vi
-            v1 = vi
-            if wp.static(not summation):
-                v0 = v[j0]
-                v1 = v[j1]
-            x2, x3, v2, v3 = x1, x1, v1, v1
-            if wp.static(turn == 4):
-                x2 = x[j2]
-                x3 = x[j3]
-                if wp.static(not summation):
-                    v2 = v[j2]
-                    v3 = v[j3]
-            share0 = density_share(separation(nbrs, xi, x0), vi - v0, params.mass, params)
-            share1 = w1 * density_share(separation(nbrs, xi, x1), vi - v1, params.mass, params)
-            rho += share0 + share1
-            if wp.static(turn == 4):
-                rho += w2 * density_share(separation(nbrs, xi, x2), vi - v2, params.mass, params)
-                rho += w3 * density_share(separation(nbrs, xi, x3), vi - v3, params.mass, params)
-            if wp.static(half):  # (two a turn)
-                wp.atomic_add(pressure, j0, share0)
-                wp.atomic_add(pressure, j1, share1)
-        if wp.static(boundary):
-            m = wall_count(nbrs, i)
-            for s in range(2 * lane, m, 2 * lanes):  # two wall neighbours a turn, read before either is used
-                b0, b1, w1, y0, y1, psi0, psi1 = wall_pair_state(nbrs, i, s, m, wall_x, wall_psi)
-                u0 = vi
-                u1 = vi
-                if wp.static(not summation):
-                    u0 = wall_v[b0]
-                    u1 = wall_v[b1]
-                rho += density_share(separation(nbrs, xi, y0), vi - u0, psi0, params)
-                rho += w1 * density_share(separation(nbrs, xi, y1), vi - u1, psi1, params)
+            rho += shares[i]
+        rho = over_fluid(nbrs, i, lane, own, fluid, params, rho, float(0.0), shares)
+        if wp.static(model is not None):
+            rho = over_walls(nbrs, i, lane, own, walls, params, rho, float(0.0), shares)
         if wp.static(lanes > 1):
             rho = lane_group_sum(rho, lanes)
         if wp.static(not summation):
@@ -133,19 +111,11 @@ def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
         if lane == 0:
             density[i] = rho
             pressure[i] = p
-        if wp.static(boundary):
-            g = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
-            m = wall_count(nbrs, i)
-            for s in range(2 * lane, m, 2 * lanes):
-                b0, b1, w1 = wall_neighbor_pair(nbrs, i, s, m)
-                d0 = separation(nbrs, xi, wall_x[b0])
-                d1 = separation(nbrs, xi, wall_x[b1])
-                # a GPU skips the atomics beyond h; the CPU adds their zeros (poly6 vanishes
-                # there) rather than take a branch it mispredicts (the slab's density pass −7–9 %)
-                if wp.static(half) or wp.dot(d0, d0) < h * h:
-                    wp.atomic_add(wall_sums, b0, wall_pressure_term(-d0, h, p, rho, g))
-                if wp.static(half) or (w1 > 0.0 and wp.dot(d1, d1) < h * h):
-                    wp.atomic_add(wall_sums, b1, w1 * wall_pressure_term(-d1, h, p, rho, g))
+        if wp.static(gathers):
+            own.density = rho
+            own.pressure = p
+            own.body = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
+            wp.static(scatter)(nbrs, i, lane, own, walls, params, wp.vec2(0.0), wp.vec2(0.0), walls.sums)
 
     return density_and_pressure
 
@@ -159,40 +129,42 @@ class WCSPH:
     density_remedy = "raise the sound speed or lower time.cfl"
     device_arrays: tuple[wp.array, ...] = ()
 
-    def __init__(self, terms: Terms, half: bool):
+    def __init__(self, terms: Terms, half: bool, capacity: int, device):
         self.terms, self.half = terms, half
+        # the density shares of earlier rows (half lists): the density pass's own scratch
+        self.shares = wp.zeros(capacity if half else 1, dtype=float, device=device)
 
     @classmethod
     def create(cls, setup: SchemeSetup) -> WCSPH:
-        return cls(setup.terms, setup.half)
+        return cls(setup.terms, setup.half, setup.state.capacity, setup.device)
 
     def accelerations(self, sim) -> None:
         """Fill ``sim.state.accel`` for the particles' current positions (no host synchronisation)."""
-        st, walls, nbrs, n = sim.state, sim.walls_view, sim.neighbors.view, sim.state.count
+        st, nbrs, n = sim.state, sim.neighbors.view, sim.state.count
         lanes, density_lanes = sim.neighbors.lanes(n), sim.neighbors.lanes(n, density=True)
-        if sim.walls is not None:
-            sim.walls.sums.zero_()
+        if sim.boundary is not None:
+            sim.boundary.begin_step()
         if self.half:  # the arrays that collect the shares of earlier rows
-            st.pressure.zero_()
+            self.shares.zero_()
             st.accel.zero_()
             if st.normal is not None:
                 st.normal.zero_()
+        fluid = st.fields()
         wp.launch(
             density_kernel(self.terms, self.half, density_lanes),
             density_lanes * n,
-            inputs=(nbrs, st.x, st.v, walls.x, walls.v, walls.psi, sim.params, sim.clock),
-            outputs=(st.density, st.pressure, walls.sums),
+            inputs=(nbrs, fluid, sim.wall_fields, sim.params, sim.clock, self.shares),
+            outputs=(st.density, st.pressure),
         )
         if self.terms.surface_tension:
             normals = normals_kernel(self.half, density_lanes)
-            wp.launch(normals, density_lanes * n, inputs=(nbrs, st.x, st.density, sim.params, st.normal))
+            wp.launch(normals, density_lanes * n, inputs=(nbrs, fluid, sim.params, st.normal))
         wp.launch(
             acceleration_kernel(self.terms, True, self.half, lanes),
             lanes * n,
-            inputs=(nbrs, st.x, st.v, st.density, st.pressure, st.normal, walls.x, walls.v, walls.psi, walls.sums,
-                    sim.params, sim.clock),
+            inputs=(nbrs, fluid, sim.wall_fields, sim.params, sim.clock),
             outputs=(st.accel, sim.stats),
-        )  # fmt: skip
+        )
 
     def correct(self, sim) -> None:
         """Nothing: the EOS pressure was known before the time step."""
