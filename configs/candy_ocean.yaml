@@ -26,7 +26,7 @@ physics:
   # steps against 27,201); configs/candy_ocean_mueller2003.yaml is the paper's own WCSPH
   solver: dfsph
   rest_density: 1000.0
-  eos: {type: tait, speed_of_sound: 25.0, gamma: 7.0}   # WCSPH's, and the monitor's energy budget
+  eos: {type: tait, speed_of_sound: 25.0, gamma: 7.0}   # DFSPH: only c, of the artificial viscosity and energy budget
   viscosity: 1.0e-3
   artificial_viscosity: 0.03
   gravity: [0.0, -9.81, 0.0]

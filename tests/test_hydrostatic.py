@@ -83,3 +83,20 @@ def test_hydrostatic_start_with_summation_density_is_rejected():
 
     with pytest.raises(ConfigError, match="hydrostatic: true needs physics.density: continuity"):
         load_scene(CONFIG, ["physics.density=summation", "fluid_blocks.0.hydrostatic=true"])
+
+
+def test_wcsph_with_akinci_walls_reads_rho_g_depth_too(tmp_path):
+    """Akinci 2012 walls push with the fluid particle's own pressure only (eq. 10), so WCSPH's
+    column settles a little more compressed than against Adami's extrapolated wall pressure: at
+    12 particles deep, periodic across (the floor alone), 1.075–1.085 ρ0 g d at a quarter, half
+    and three quarters of the depth (Adami's walls: 1.03–1.06; at half the spacing 1.054–1.061)."""
+    scene = load_scene(CONFIG, ["device=cpu", "physics.boundary=akinci2012", "periodic=[x, z]"])
+    assert run_scene(scene, tmp_path, progress=False)["status"] == "completed"
+    frame = read_run_frames(tmp_path)[-1]
+    y, p = frame["position"][:, 1], frame["pressure"]
+    surface = y.max() + scene.particles.spacing / 2
+    for fraction in (0.25, 0.5, 0.75):
+        layer = np.abs(y - surface * fraction) < 0.75 * scene.particles.spacing
+        expected = scene.physics.rest_density * 9.81 * (surface - y[layer].mean())
+        assert 1.0 < p[layer].mean() / expected < 1.12, fraction
+    assert np.linalg.norm(frame["velocity"], axis=1).max() < 0.05

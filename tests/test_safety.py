@@ -92,6 +92,36 @@ READER = {
         [f"container={{type: mesh, path: {ROOT}/configs/meshes/tank.obj, open_top: true}}"],
         "container.mesh: open_top: a mesh container",
     ),
+    "ignored: DFSPH's settings with WCSPH": (
+        TANK,
+        ["physics.dfsph={max_iterations: 50}"],
+        "physics.dfsph: does nothing",
+    ),
+    "ignored: a gamma DFSPH has no use for": (
+        TANK,
+        ["physics.solver=dfsph", "physics.density=summation", "physics.eos={type: tait, gamma: 3.0}"],
+        "physics.eos.gamma: does nothing here",
+    ),
+    "ignored: wall friction without walls": (
+        TANK,
+        ["container=null", "physics.wall_friction=0.1"],
+        "physics.wall_friction: does nothing here (the scene has no container)",
+    ),
+    "ignored: a threshold every particle passes": (
+        TANK,
+        ["physics.surface_tension={coefficient: 1.0, surface_only: false, surface_threshold: 0.5}"],
+        "surface_threshold: does nothing here",
+    ),
+    "ignored: a boundary model without walls": (
+        TANK,
+        ["container=null", "physics.boundary=akinci2012"],
+        "no container",
+    ),
+    "pairs: DFSPH with Adami walls": (
+        TANK,
+        ["physics.solver=dfsph", "physics.density=summation", "physics.boundary=adami2012"],
+        "boundary adami2012 does not pair with solver dfsph",
+    ),
     "names: a separator": (TANK, ["name=a/b"], "name: 'a/b' is not a name"),
     "extends: itself": ("extends: scene.yaml\n" + TANK, [], "extends itself"),
     "extends: not a file name": ("extends: [1]\n" + TANK, [], "is not a file name"),

@@ -310,7 +310,10 @@ class Physics(_Model):
     rest_density: Annotated[float, Field(ge=1.0e-3, le=1.0e5)] = 1000.0
     """ρ0 (kg/m³)."""
     eos: Annotated[TaitEOS | LinearEOS, Field(discriminator="type")] = TaitEOS()
-    """The equation of state of WCSPH (``type: tait`` or ``linear``)."""
+    """The equation of state of WCSPH (``type: tait`` or ``linear``). DFSPH solves for its pressure
+    and its step is bound by the flow, so there only the EOS's sound speed c is used: as the c of
+    Monaghan's Π in ``artificial_viscosity`` and ``wall_friction``, and of the monitor's energy
+    budget (the kinetic energy at Mach 0.1); ``validate`` says so."""
     viscosity: Annotated[float, Field(ge=0.0, le=1.0e9)] = 0.0
     """Dynamic viscosity μ (Pa·s) of the Müller et al. 2003 viscosity force (eq. 14)."""
     artificial_viscosity: Annotated[float, Field(ge=0.0, le=10.0)] = 0.0
@@ -585,6 +588,7 @@ class Scene(_Model):
                 "fluid_blocks: hydrostatic: true needs physics.density: continuity (a summation density is "
                 "recomputed from the positions)"
             )
+        self._check_keys_apply()
         if self.physics.boundary is not None and self.container is None:
             raise ValueError("physics.boundary: a boundary model is how walls push; the scene has no container")
         if self.gates and self.container is None:
@@ -608,6 +612,29 @@ class Scene(_Model):
             if inner_width(self.container) < h:
                 raise ValueError(f"container is narrower than the support radius {h:g} m somewhere")
         return self
+
+    def _check_keys_apply(self) -> None:
+        """Keys that do nothing for this scheme or container are refused (set to their defaults, as
+        a resolved scene writes them, they are let be)."""
+        phys, st = self.physics, self.physics.surface_tension
+        unused = []
+        if phys.solver != "dfsph" and phys.dfsph != DFSPHSolve():
+            unused.append(("physics.dfsph", "sets DFSPH's solves; physics.solver is " + phys.solver))
+        if phys.solver == "dfsph" and phys.eos.type == "tait" and phys.eos.gamma != TaitEOS().gamma:
+            unused.append(("physics.eos.gamma", "DFSPH uses only the EOS's speed_of_sound"))
+        if self.container is None and phys.wall_friction != 0.0:
+            unused.append(("physics.wall_friction", "the scene has no container"))
+        if (
+            st is not None
+            and not st.surface_only
+            and st.surface_threshold != SurfaceTension.model_fields["surface_threshold"].default
+        ):
+            unused.append(
+                ("physics.surface_tension.surface_threshold", "surface_only is false: every particle feels it")
+            )
+        if unused:
+            key, why = unused[0]
+            raise ValueError(f"{key}: does nothing here ({why}); remove it")
 
     def _check_periodic(self) -> None:
         c, dx = self.container, self.particles.spacing

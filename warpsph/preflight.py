@@ -251,14 +251,15 @@ class Plan:
     substeps: int  # at least
     warnings: tuple[str, ...]
     saved: dict | None = None  # the checkpoint a resumed run goes on from
+    method: str = ""  # the scheme, its walls, and what of the EOS it uses
 
     def summary(self) -> str:
-        """What ``validate`` prints: counts and estimates."""
+        """What ``validate`` prints: the method, counts and estimates."""
         est = self.estimate
         return (
-            f"{len(self.fluid.positions)} fluid particles, {est.reserve} emitter reserve, about {est.walls} wall "
-            f"particles; about {est.device_bytes() / 1e6:.3g} MB on {self.device_name}; {self.frames + 1} frames, "
-            f"at least {self.substeps} substeps"
+            f"{self.method}; {len(self.fluid.positions)} fluid particles, {est.reserve} emitter reserve, "
+            f"about {est.walls} wall particles; about {est.device_bytes() / 1e6:.3g} MB on {self.device_name}; "
+            f"{self.frames + 1} frames, at least {self.substeps} substeps"
         )
 
 
@@ -298,7 +299,10 @@ def preflight(
         from warpsph.render import check_backend
 
         check_backend()
-    return Plan(name, str(target.name), container, fluid, est, frames, substeps, tuple(warnings), saved)
+    method = scene.physics.solver + (f" with {scene.physics.boundary_model} walls" if container is not None else "")
+    if scheme.sound_speed == 0.0:  # a solved pressure: of the EOS only its sound speed is used
+        method += f" (c = {sound_speed(scene):g} m/s of the EOS only for Monaghan's Π and the energy budget)"
+    return Plan(name, str(target.name), container, fluid, est, frames, substeps, tuple(warnings), saved, method)
 
 
 def resumable_checkpoint(scene: Scene, out_dir: Path) -> dict:

@@ -241,11 +241,17 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
         if not saved:
             output(0)
         with Progress(*columns, disable=not progress or log.echo, transient=False) as bar:
-            task = bar.add_task(scene.name, total=scene.time.end_time, error=errors[-1], solves="")
+            # the first chunk compiles the scene's kernels (Warp caches them for the next run)
+            task = bar.add_task(f"{scene.name} compiling", total=scene.time.end_time, error=errors[-1], solves="")
+
+            def check() -> None:
+                monitor()
+                bar.update(task, description=scene.name)
+
             for index in range(first, frames + 1):
                 t0 = time.perf_counter()
                 try:
-                    solver.advance_to(min(index / scene.time.fps, scene.time.end_time), check=monitor)
+                    solver.advance_to(min(index / scene.time.fps, scene.time.end_time), check=check)
                 finally:  # an interrupted frame's time counts too
                     phases["simulate"] += time.perf_counter() - t0
                 output(index)
