@@ -122,6 +122,27 @@ READER = {
         ["physics.solver=dfsph", "physics.density=summation", "physics.boundary=adami2012"],
         "boundary adami2012 does not pair with solver dfsph",
     ),
+    "probes: a name twice": (
+        TANK,
+        ["probes=[{name: a, type: velocity, position: [0, 0, 0]}, {name: a, type: velocity, position: [0, 0, 0]}]"],
+        "probes: the name 'a' is given twice",
+    ),
+    "probes: a gate that is not there": (
+        TANK,
+        ["probes=[{name: a, type: force, target: 'gate:3', position: [0, 0, 0]}]"],
+        "probes.0.target: gate:3 names no gate",
+    ),
+    "probes: a load without walls": (
+        TANK,
+        ["container=null", "probes=[{name: a, type: force, target: walls, position: [0, 0, 0]}]"],
+        "a force probe measures walls",
+    ),
+    "probes: two clocks": (
+        TANK,
+        ["probes=[{name: a, type: velocity, position: [0, 0, 0], rate: 10, every_substeps: 2}]"],
+        "give rate or every_substeps, not both",
+    ),
+    "probes: a name that is no column": (TANK, ["probes=[{name: 'a b', type: velocity, position: [0, 0, 0]}]"], "name"),
     "names: a separator": (TANK, ["name=a/b"], "name: 'a/b' is not a name"),
     "extends: itself": ("extends: scene.yaml\n" + TANK, [], "extends itself"),
     "extends: not a file name": ("extends: [1]\n" + TANK, [], "is not a file name"),
@@ -382,7 +403,7 @@ PREFLIGHT = {
     "a block outside the container": (["fluid_blocks.0.min=[0.5, 0, 0]", "fluid_blocks.0.max=[0.6, 0.1, 0.05]"],
                                       "fluid_blocks.0: 500 particles lie outside the container"),
     "a block with min > max": (["fluid_blocks.0.min=[0.2, 0, 0]"], "fluid_blocks.0: max must be >= min"),
-    "an empty block": (["fluid_blocks.0.max=[0.005, 0.12, 0.05]"], "fluid_blocks.0: from"),
+    "an empty block": (["fluid_blocks.0.max=[0.004, 0.12, 0.05]"], "fluid_blocks.0: from"),
     "an emitter outside": (["emitters=[{position: [1, 1, 1], flow_rate: 1.0e-5, speed: 1, end_time: 0.1}]"],
                            "emitters.0: the nozzle at [1.0, 1.0, 1.0] m pours from outside"),
     "a device this machine lacks": (["device=cuda:7"], "device: 'cuda:7' is not on this machine"),
@@ -438,11 +459,14 @@ def frames_of(run: Path) -> list[tuple[float, np.ndarray, np.ndarray]]:
     return out
 
 
-def test_frames_are_the_same_with_checkpoints_and_formats_on_or_off(tmp_path):
+def test_frames_are_the_same_with_checkpoints_formats_and_probes_on_or_off(tmp_path):
     (tmp_path / "s.yaml").write_text(SLAB)
     plain = ["--set=output.formats=[npz]", "--set=output.fields=[velocity]"]
     observed = ["--set=output.formats=[npz, vtu, usd]", "--set=output.fields=[velocity, density, pressure, color]",
-                "--set=output.checkpoint={every_frames: 1, keep: 1}"]  # fmt: skip
+                "--set=output.checkpoint={every_frames: 1, keep: 1}",
+                "--set=probes=[{name: p, type: pressure, position: [0.0, 0.02, 0.01], every_substeps: 1},"
+                "{name: h, type: elevation, position: [0.03, 0.003, 0.01], height: 0.15, rate: 5000},"
+                "{name: f, type: force, target: walls, position: [0, 0, 0]}]"]  # fmt: skip
     assert main(["run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "a"), "--quiet", *plain]) == 0
     assert main(["run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "b"), "--quiet", *observed]) == 0
     a, b = frames_of(tmp_path / "a"), frames_of(tmp_path / "b")

@@ -210,3 +210,28 @@ def test_keep_inside_puts_a_particle_in_the_wall_back_on_its_surface(container, 
     np.testing.assert_allclose(vo[0], along, atol=1e-3)
     np.testing.assert_allclose(xo[1:], x[1:], atol=1e-6)
     np.testing.assert_allclose(vo[1:], v[1:], atol=1e-6)
+
+
+def test_a_block_gets_the_fluid_it_asks_for_within_half_a_spacing_a_face_and_says_so():
+    """A 1.228 × 0.55 × 1.0 m column at Δx = 0.04 m: its counts rounded (31 × 14 × 25), the lattice
+    centred in the box (each face within Δx/4), 2.8 % more water than asked, which the preflight
+    says (above 1 %); a block of whole spacings gets exactly its volume and no warning."""
+    from warpsph.preflight import preflight
+
+    scene = {"name": "column", "device": "cpu", "particles": {"spacing": 0.04}, "time": {"end_time": 0.1},
+             "fluid_blocks": [{"min": [0, 0, 0], "max": [1.228, 0.55, 1.0]}],
+             "container": {"type": "box", "min": [0, 0, 0], "max": [3.22, 1.8, 1.0]}}  # fmt: skip
+    plan = preflight(scene_from_dict(scene), None)
+    x = plan.fluid.positions
+    assert len(x) == 31 * 14 * 25
+    low, high = x.min(axis=0) - 0.02, x.max(axis=0) + 0.02  # the lattice's faces: its outermost centres ± Δx/2
+    assert np.all(np.abs(high - [1.228, 0.55, 1.0]) <= 0.01 + 1e-12) and np.all(np.abs(low) <= 0.01 + 1e-12)
+    assert np.allclose(low + high, [1.228, 0.55, 1.0])  # centred
+    amounts = plan.amounts
+    assert amounts["volume_asked_m3"] == pytest.approx(1.228 * 0.55 * 1.0)
+    assert amounts["volume_sampled_m3"] == pytest.approx(1.24 * 0.56 * 1.0)
+    assert amounts["mass_sampled_kg"] == pytest.approx(1000.0 * amounts["volume_sampled_m3"])
+    assert any("+2.8 %" in line and "multiples of particles.spacing" in line for line in plan.warnings)
+    scene["fluid_blocks"][0]["max"] = [1.24, 0.56, 1.0]
+    plan = preflight(scene_from_dict(scene), None)
+    assert plan.amounts["volume_sampled_m3"] == pytest.approx(plan.amounts["volume_asked_m3"]) and not plan.warnings

@@ -45,7 +45,7 @@ def encode(sim, monitor, run: dict) -> bytes:
     """The checkpoint of frame ``run["frame"]``: an npz of the state and a JSON record, then its SHA-256."""
     st = sim.state
     arrays = {f"state_{k}": a[: st.count].numpy() for k, a in enumerate(st.carried())}
-    arrays |= {f"device_{k}": a.numpy() for k, a in enumerate((sim.clock, sim.stats, *sim.scheme.device_arrays))}
+    arrays |= {f"device_{k}": a.numpy() for k, a in enumerate((sim.clock, sim.stats, *sim.device_state))}
     meta = {
         "version": VERSION,
         "scene": scene_key(sim.scene),
@@ -126,7 +126,7 @@ def restore(sim, monitor, checkpoint: dict) -> dict:
     for k, array in enumerate(st.carried()):
         values = checkpoint[f"state_{k}"]
         wp.copy(array, wp.array(values, dtype=array.dtype, device=sim.device), count=len(values))
-    for k, array in enumerate((sim.clock, sim.stats, *sim.scheme.device_arrays)):
+    for k, array in enumerate((sim.clock, sim.stats, *sim.device_state)):
         array.assign(checkpoint[f"device_{k}"])
     sim.next_id, sim.emitted, sim.steps = meta["next_id"], meta["emitted"], meta["steps"]
     for emitter, next_time in zip(sim.emitters, meta["emitters"]):

@@ -164,6 +164,29 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plot(args: argparse.Namespace) -> int:
+    """The run's probes into its own ``plots/``, or into ``--out``, a folder of its own."""
+    from warpsph.plot import plot_probes
+    from warpsph.reader import run_scene_file
+
+    run = resolve(Path(args.run_dir), None, "plot")
+    scene = run_scene_file(run)
+    if not scene.probes:
+        raise ConfigError(f"plot: {run} has no probes (its scene has no probes: list); add them and run it again")
+    target = run if args.out is None else resolve(Path(args.out), None, "--out")
+    if target == run:
+        held = claim(run, "resume", "plot")
+    else:
+        again = "pass --overwrite to replace it whole, or choose another folder"
+        held = claim(target, "overwrite" if args.overwrite else "new", "plot --out", again)
+    with held:
+        if target != run:  # what marks the folder as plots', so that --overwrite may replace it
+            atomic_write_json(target / "plot.json", {"run": str(run)})
+        written = plot_probes(run, target if target != run else run / "plots", scene.probes)
+    print(f"plotted {len(written)} probes to {written[0].parent}")
+    return 0
+
+
 def cmd_study(args: argparse.Namespace) -> int:
     if args.kind == "stability":
         from warpsph.studies.stability import run_map, run_suite
@@ -291,6 +314,12 @@ def parser() -> argparse.ArgumentParser:
     render.add_argument("--style", choices=("particles", "surface"), help="spheres, or the reconstructed surface")
     render.add_argument("--quiet", action="store_true", help="no progress bar")
     render.set_defaults(func=cmd_render)
+
+    plot = sub.add_parser("plot", help="draw a run's probes against time, a PNG a probe")
+    plot.add_argument("run_dir", help="folder a run wrote")
+    plot.add_argument("--out", help="folder for the plots (default: the run's plots/)")
+    plot.add_argument("--overwrite", action="store_true", help="replace earlier plots in --out")
+    plot.set_defaults(func=cmd_plot)
 
     study = sub.add_parser("study", help="accuracy studies: error against run time")
     study.add_argument("kind", choices=("accuracy", "stability"))

@@ -378,6 +378,74 @@ class Time(_Model):
     """Fixed time step (s); when set, the adaptive limits are not applied."""
 
 
+class _Probe(_Model):
+    name: Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]{0,63}$")]
+    """The probe's column in ``probes.csv`` (a force's columns add ``_x``, ``_y``, ``_z``, ``_mx`` …)."""
+    position: Vec3
+    """Where it is (m, scene axes)."""
+    rate: Annotated[float, Field(ge=1.0e-3, le=1.0e7)] | None = None
+    """Samples a simulated second (Hz; 1000 when neither this nor ``every_substeps`` is given): at
+    the first substep that starts at or after each k/rate s."""
+    every_substeps: Annotated[int, Field(ge=1, le=1_000_000)] | None = None
+    """A sample every this many substeps instead of at a rate."""
+
+    @model_validator(mode="after")
+    def _one_clock(self) -> _Probe:
+        if self.every_substeps is not None and self.rate is not None:
+            raise ValueError("give rate or every_substeps, not both")
+        return self
+
+    @property
+    def hz(self) -> float:
+        """The sampling rate (Hz); 0 for a probe sampled every few substeps."""
+        return 0.0 if self.every_substeps is not None else (self.rate or 1000.0)
+
+
+class PressureProbe(_Probe):
+    """A pressure transducer flush with a wall or obstacle at ``position``, of face radius ``radius``:
+    the fluid's pressure there (Pa), Shepard-interpolated, p = Σ_j V_j p_j W_j / Σ_j V_j W_j
+    (V_j = m/ρ_j, spiky W at the distance from the ball of the face's radius around the position);
+    0 where no fluid is within h of it (a dry sensor)."""
+
+    type: Literal["pressure"]
+    """A pressure transducer."""
+    radius: Annotated[float, Field(ge=0.0, le=COORDINATE)] = 0.0
+    """The transducer face's radius (m)."""
+
+
+class ElevationProbe(_Probe):
+    """A wave gauge on the vertical (against gravity) from ``position`` up ``height`` m: the free
+    surface's height (m, along the vertical, from ``position``) where the fluid's colour function
+    Σ_j V_j W(x − x_j) falls through ½, sampled every quarter spacing; 0 with no fluid at its foot."""
+
+    type: Literal["elevation"]
+    """A wave gauge."""
+    height: Annotated[float, Field(ge=1.0e-6, le=COORDINATE)]
+    """How far up the gauge reaches (m)."""
+
+
+class VelocityProbe(_Probe):
+    """The fluid's velocity at ``position`` (m/s, three columns), Shepard-interpolated as the
+    pressure is; 0 where no fluid is within h."""
+
+    type: Literal["velocity"]
+    """A velocity probe."""
+
+
+class ForceProbe(_Probe):
+    """The force the fluid exerts on ``target`` (N, ``_x``, ``_y``, ``_z``) and its moment about
+    ``position`` (N·m, ``_mx``, ``_my``, ``_mz``): the wall particles' pressure and friction pair
+    forces, each fluid particle of mass ρ0 Δx³ (its lattice volume's)."""
+
+    type: Literal["force"]
+    """A load cell."""
+    target: Annotated[str, Field(pattern=r"^(walls|gate:[0-9]{1,4})$")]
+    """``walls`` (the container) or ``gate:N`` (the N-th gate)."""
+
+
+Probe = Annotated[PressureProbe | ElevationProbe | VelocityProbe | ForceProbe, Field(discriminator="type")]
+
+
 class Monitor(_Model):
     """When a run counts as diverged (checked on the device every ≤ 64 substeps and at every frame)."""
 
@@ -548,6 +616,10 @@ class Scene(_Model):
     """What the run writes, and where."""
     monitor: Monitor = Monitor()
     """When a run counts as diverged."""
+    probes: Annotated[list[Probe], Field(max_length=256)] = []
+    """Instruments sampled inside the step loop at their own rate, into ``probes.csv`` in the run
+    folder (a ``time`` column in s, then one column per probe, SI units; a probe not due in a row
+    leaves its cells empty)."""
     seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = 0
     """Seed of the random jitter of fluid blocks."""
 
@@ -591,6 +663,7 @@ class Scene(_Model):
         self._check_keys_apply()
         if self.physics.boundary is not None and self.container is None:
             raise ValueError("physics.boundary: a boundary model is how walls push; the scene has no container")
+        self._check_probes()
         if self.gates and self.container is None:
             raise ValueError("gates: a gate is a wall; the scene needs a container")
         thin = [
@@ -612,6 +685,21 @@ class Scene(_Model):
             if inner_width(self.container) < h:
                 raise ValueError(f"container is narrower than the support radius {h:g} m somewhere")
         return self
+
+    def _check_probes(self) -> None:
+        names = [p.name for p in self.probes]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ValueError(f"probes: the name {twice[0]!r} is given twice; give each probe a name of its own")
+        for k, probe in enumerate(self.probes):
+            if probe.type == "force":
+                if self.container is None:
+                    raise ValueError(f"probes.{k}: a force probe measures walls; the scene has no container")
+                if probe.target.startswith("gate:") and int(probe.target[5:]) >= len(self.gates):
+                    raise ValueError(
+                        f"probes.{k}.target: {probe.target} names no gate (the scene has {len(self.gates)}); "
+                        f"use gate:0 … gate:{len(self.gates) - 1} or walls"
+                    )
 
     def _check_keys_apply(self) -> None:
         """Keys that do nothing for this scheme or container are refused (set to their defaults, as

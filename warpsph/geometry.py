@@ -10,16 +10,26 @@ from warpsph.config import Emitter, FluidBlock, Scene
 from warpsph.forces.pressure import hydrostatic_density
 
 
-def _axis_count(length: float, spacing: float) -> int:
-    return max(0, math.floor(length / spacing + 1e-6))
+def lattice_counts(lo: tuple[float, ...], hi: tuple[float, ...], spacing: float) -> list[int]:
+    """Lattice points along each axis of the box [lo, hi]: its length in spacings, rounded, so that
+    the n Δx the points fill is within half a spacing of the length asked for (a box under half a
+    spacing gets none)."""
+    return [max(0, math.floor((b - a) / spacing + 0.5)) for a, b in zip(lo, hi)]
 
 
 def box_lattice(lo: tuple[float, ...], hi: tuple[float, ...], spacing: float) -> np.ndarray:
-    """Lattice points at lo + (k + ½)Δx filling the box [lo, hi], shape (n, 3), metres."""
-    counts = [_axis_count(b - a, spacing) for a, b in zip(lo, hi)]
+    """Lattice points at lo + s + (k + ½)Δx, k < :func:`lattice_counts`, shape (n, 3), metres,
+    centred in the box (s = (L − nΔx)/2, within a quarter spacing, so every point lies inside it):
+    a box of whole spacings is filled from its low corner, on the lattice the container's walls
+    continue."""
+    counts = lattice_counts(lo, hi, spacing)
     if 0 in counts:
         return np.zeros((0, 3))
-    axes = [a + (np.arange(count) + 0.5) * spacing for a, count in zip(lo, counts)]
+    axes = []
+    for a, b, count in zip(lo, hi, counts):
+        shift = 0.5 * ((b - a) - count * spacing)
+        shift = shift if abs(shift) > 1e-9 * spacing else 0.0  # whole spacings: the corner's lattice, exactly
+        axes.append(a + shift + (np.arange(count) + 0.5) * spacing)
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
@@ -71,8 +81,9 @@ def initial_particles(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray,
         positions.append(x)
         velocities.append(np.tile(block.velocity, (len(x), 1)))
         rho, p = np.full(len(x), phys.rest_density), np.zeros(len(x))
-        if block.hydrostatic:
-            corners = np.array(np.meshgrid(*zip(block.min, block.max), indexing="ij")).reshape(3, -1).T
+        if block.hydrostatic:  # the depth below the top face of the lattice sampled
+            lo, hi = x.min(axis=0) - 0.5 * spacing, x.max(axis=0) + 0.5 * spacing
+            corners = np.array(np.meshgrid(*zip(lo, hi), indexing="ij")).reshape(3, -1).T
             depth = x @ down - (corners @ down).min()
             p = phys.rest_density * float(np.linalg.norm(g)) * np.maximum(depth, 0.0)
             if phys.solver == "wcsph":

@@ -37,6 +37,7 @@ RUN_MARKERS = (
     "sweep.json",
     "study.json",
     "render.json",
+    "plot.json",
     "summary.csv",
     "study.csv",
 )

@@ -200,6 +200,37 @@ class Fluid:
     pressures: np.ndarray
 
 
+def fluid_amounts(scene: Scene, fluid: Fluid) -> dict[str, float]:
+    """The fluid's volume (m³) and mass (kg, ρ0 a particle's lattice volume Δx³) that the blocks
+    (their boxes) and emitters (flow rate × window) ask for, and that the particles sampled inside
+    the container and the layers each emitter releases in its window hold."""
+    from warpsph.core.emitters import EmitterSchedule
+
+    dx, rho0 = scene.particles.spacing, scene.physics.rest_density
+    asked = sum(float(np.prod(np.subtract(b.max, b.min))) for b in scene.fluid_blocks)
+    asked += sum(e.flow_rate * (e.end_time - e.start_time) for e in scene.emitters)
+    particles = len(fluid.positions)
+    for e in scene.emitters:
+        schedule = EmitterSchedule.from_emitter(e, dx)
+        layers = max(0, math.ceil((schedule.end_time - schedule.next_time) / schedule.interval))
+        particles += layers * len(schedule.layer)
+    sampled = particles * dx**3
+    return {"volume_asked_m3": asked, "volume_sampled_m3": sampled, "mass_asked_kg": rho0 * asked,
+            "mass_sampled_kg": rho0 * sampled}  # fmt: skip
+
+
+def amount_warning(amounts: dict[str, float]) -> str | None:
+    """A line when the fluid sampled differs from the fluid asked for by more than 1 %."""
+    asked, sampled = amounts["volume_asked_m3"], amounts["volume_sampled_m3"]
+    if asked > 0.0 and abs(sampled / asked - 1.0) > 0.01:
+        return (
+            f"the particles hold {sampled:.4g} m³ of fluid, {100 * (sampled / asked - 1.0):+.1f} % of the "
+            f"{asked:.4g} m³ the blocks and emitters ask for (a block is filled by whole spacings; parts outside "
+            "the container are left out): make block sizes multiples of particles.spacing"
+        )
+    return None
+
+
 def sample_fluid(scene: Scene, container: ContainerGeometry | None) -> Fluid:
     """The blocks' particles (:func:`warpsph.geometry.initial_particles`), checked: every block holds
     particles at this spacing and lies inside the container, every emitter's nozzle too."""
@@ -252,6 +283,7 @@ class Plan:
     warnings: tuple[str, ...]
     saved: dict | None = None  # the checkpoint a resumed run goes on from
     method: str = ""  # the scheme, its walls, and what of the EOS it uses
+    amounts: dict | None = None  # the fluid asked for and sampled (:func:`fluid_amounts`)
 
     def summary(self) -> str:
         """What ``validate`` prints: the method, counts and estimates."""
@@ -288,7 +320,8 @@ def preflight(
     check_nozzles(scene)
     est = check_memory(scene, float(target.free_memory), target.name, None if target.is_cpu else host_free_bytes())
     fluid = sample_fluid(scene, container)
-    warnings, saved = [], None
+    amounts = fluid_amounts(scene, fluid)
+    warnings, saved = [line for line in (amount_warning(amounts),) if line], None
     if out_dir is not None:
         paths.check_folder(out_dir, mode, "run")
         if mode == "resume":
@@ -302,7 +335,8 @@ def preflight(
     method = scene.physics.solver + (f" with {scene.physics.boundary_model} walls" if container is not None else "")
     if scheme.sound_speed == 0.0:  # a solved pressure: of the EOS only its sound speed is used
         method += f" (c = {sound_speed(scene):g} m/s of the EOS only for Monaghan's Π and the energy budget)"
-    return Plan(name, str(target.name), container, fluid, est, frames, substeps, tuple(warnings), saved, method)
+    plan = (name, str(target.name), container, fluid, est, frames, substeps, tuple(warnings), saved, method, amounts)
+    return Plan(*plan)
 
 
 def resumable_checkpoint(scene: Scene, out_dir: Path) -> dict:

@@ -21,6 +21,8 @@ from warpsph.config import Scene, frame_count
 from warpsph.core.boundaries import periods
 from warpsph.core.driver import Simulation
 from warpsph.errors import OutputError, SimulationDiverged
+from warpsph.io.probes_csv import NAME as PROBES
+from warpsph.io.probes_csv import ProbeLog
 from warpsph.io.sinks import wants_sinks
 from warpsph.io.writer import open_writer
 from warpsph.monitor import HealthMonitor
@@ -173,6 +175,7 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
         "device_alias": solver.device.alias,
         "versions": versions(),
         "fps": scene.time.fps,
+        "fluid": plan.amounts,
         "frames": 0,
         "warnings": warnings,
     }
@@ -189,9 +192,18 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
         manifest["resumed_from_frame"] = run["frame"]
     every = scene.output.checkpoint.every_frames if scene.output.checkpoint else 0
     solves = [""]  # the last frame's solve summary, for the log and the bar
+    probes = None
+    if solver.probes is not None:
+        probes = ProbeLog(out_dir, solver.probes.names, saved["meta"]["run"].get("probe_rows", 0) if saved else 0)
+        manifest["probes"] = {"file": PROBES, "columns": ["time", *solver.probes.names], "rows": probes.rows}
 
     def output(index: int) -> None:
         t0 = time.perf_counter()
+        if probes is not None:  # the rows up to this frame, before its checkpoint counts them
+            for rows in solver.probe_rows:
+                probes.append(*rows)
+            solver.probe_rows.clear()
+            manifest["probes"]["rows"] = probes.rows
         # frame 0 is checked here; later frames were checked by the last chunk of advance_to
         errors.append(monitor() if index == 0 else monitor.deviation)
         times.append(solver.time)
@@ -199,7 +211,8 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
             writer.submit(index, solver.time, frame_fields(solver, scene, monitor.out))
         manifest["frames"] = index + 1
         if every and (index % every == 0 or index == frames):
-            run = {"frame": index, "errors": errors, "times": times, "simulate_s": phases["simulate"]}
+            run = {"frame": index, "errors": errors, "times": times, "simulate_s": phases["simulate"],
+                   "probe_rows": probes.rows if probes is not None else 0}  # fmt: skip
             data = checkpoint.encode(solver, monitor, run)
             writer.checkpoint(checkpoint.path_of(out_dir, index), data, scene.output.checkpoint.keep)
         phases["output"] += time.perf_counter() - t0
@@ -278,3 +291,5 @@ def _run(scene: Scene, out_dir: Path, plan: Plan, progress: bool, lock_fd: int, 
         raise
     finally:
         log.close()
+        if probes is not None:
+            probes.close()

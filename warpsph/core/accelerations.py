@@ -64,6 +64,40 @@ def normals_kernel(half: bool, lanes: int = 1) -> wp.Kernel:
     return surface_normals
 
 
+def wall_reads(terms: Terms, with_pressure: bool) -> tuple[str, ...]:
+    """What :func:`wall_term` reads of a wall particle besides x and Ψ."""
+    return (("v",) if terms.wall_friction else ()) + (("sums",) if with_pressure else ())
+
+
+@functools.cache
+def wall_term(terms: Terms, with_pressure: bool, half: bool) -> wp.Function:
+    """The pair term of a wall particle: ``(d, own, wall, params) → (a_ib, a_ib)`` (m/s²) at
+    x_i − x_b = d (m): pressure against the pressure the boundary model gives it, Akinci 2012
+    friction; zero beyond h (a GPU skips the pairs beyond h, the CPU, ``half``, computes their zeros)."""
+    model = registry.boundary(terms.boundary)
+    friction = terms.wall_friction
+
+    @wp.func
+    def wall_acceleration(d: wp.vec3, own: FluidPoint, wall: WallPoint, params: SphParams):
+        h = params.support_radius
+        r2 = wp.dot(d, d)
+        f = wp.vec3(0.0)
+        if wp.static(half) or r2 < h * h:
+            grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
+            if wp.static(with_pressure):
+                p_b, rho_b = wp.static(model.wall_pressure)(wall, own, params)
+                f += pressure_acceleration(wall.psi, own.pressure, own.density, p_b, rho_b, grad_w)
+            if wp.static(friction):
+                if wp.static(half) or wp.dot(own.v - wall.v, d) < 0.0:
+                    f += artificial_viscosity_acceleration(
+                        params.wall_friction, params.sound_speed, 0.5 * h,
+                        wall.psi, own.density, params.rest_density, d, own.v - wall.v, grad_w,
+                    )  # fmt: skip
+        return f, f
+
+    return wall_acceleration
+
+
 @functools.cache
 def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: int = 1) -> wp.Kernel:
     """a_i = g + (pressure) + (viscosity) + (artificial viscosity) + (surface tension) + (walls), m/s².
@@ -82,7 +116,6 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
         terms.surface_only,
     )
     model = registry.boundary(terms.boundary) if terms.boundary else None
-    friction = terms.wall_friction
     # with surface tension's terms, four neighbours a turn cost more registers than they save
     turn = 2 if tension else neighbours_a_turn(half)
     reads = ("v", "density") + (("pressure",) if with_pressure else ()) + (("normal",) if tension else ())
@@ -129,30 +162,12 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
                     )  # fmt: skip
         return f, -f
 
-    @wp.func
-    def wall_acceleration(d: wp.vec3, own: FluidPoint, wall: WallPoint, params: SphParams):
-        """a_ib (m/s²), wall neighbour b's terms at x_i − x_b = d (m): pressure against the pressure
-        the boundary model gives it, Akinci 2012 friction; zero beyond h (tested as in
-        ``pair_acceleration``)."""
-        h = params.support_radius
-        r2 = wp.dot(d, d)
-        f = wp.vec3(0.0)
-        if wp.static(half) or r2 < h * h:
-            grad_w = params.gradient_scale * spiky_gradient(d, wp.sqrt(r2), h)
-            if wp.static(with_pressure):
-                p_b, rho_b = wp.static(model.wall_pressure)(wall, own, params)
-                f += pressure_acceleration(wall.psi, own.pressure, own.density, p_b, rho_b, grad_w)
-            if wp.static(friction):
-                if wp.static(half) or wp.dot(own.v - wall.v, d) < 0.0:
-                    f += artificial_viscosity_acceleration(
-                        params.wall_friction, params.sound_speed, 0.5 * h,
-                        wall.psi, own.density, params.rest_density, d, own.v - wall.v, grad_w,
-                    )  # fmt: skip
-        return f, f
-
     over_fluid = fluid_sum(gather, pair_acceleration, half, lanes, turn)
-    wall_reads = (("v",) if friction else ()) + (("sums",) if with_pressure else ())
-    over_walls = wall_sum(wall_gather(*wall_reads), wall_acceleration, half, lanes) if model is not None else None
+    over_walls = None
+    if model is not None:
+        over_walls = wall_sum(
+            wall_gather(*wall_reads(terms, with_pressure)), wall_term(terms, with_pressure, half), half, lanes
+        )
 
     @wp.kernel(enable_backward=False, module="unique")
     def accelerations(

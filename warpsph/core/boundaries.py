@@ -161,7 +161,11 @@ class Walls:
         self.thickness = math.ceil(h / spacing) * spacing
         points = container.sample_walls(spacing, h)
         self.gates = Gates.from_scene(scene, first=len(points)) if scene.gates else None
+        # which body each wall particle belongs to: 0 the container, 1 + g the g-th gate (loads)
+        self.target = np.zeros(len(points), dtype=np.int32)
         if self.gates is not None:  # moving wall particles after the container's
+            sizes = [len(box_lattice(g.min, g.max, spacing)) for g in scene.gates]
+            self.target = np.concatenate([self.target, np.repeat(np.arange(1, len(sizes) + 1), sizes)])
             points = np.concatenate([points, self.gates.origin.numpy()])
         with wp.ScopedDevice(device):
             self.x = wp.array(points, dtype=wp.vec3)

@@ -25,6 +25,7 @@ from warpsph.core.integration import integrate_kernel
 from warpsph.core.interfaces import SchemeSetup
 from warpsph.core.neighbors import NeighborSearch, account_move
 from warpsph.core.pairs import WallFields
+from warpsph.core.probes import Probes
 from warpsph.core.state import ParticleState
 from warpsph.core.terms import Terms, make_params, sound_speed, whole_blocks
 from warpsph.device import resolve_device
@@ -109,9 +110,14 @@ class Simulation:
             self.neighbors = NeighborSearch(layout, h, capacity, self.device, gate_speed, spacing=spacing)
             setup = SchemeSetup(self.terms, scene.physics, self.neighbors.half, self.state, self.device, pressures)
             self.scheme = scheme.create(setup)
+            self.probes = None
+            if scene.probes:  # a row a substep at most, drained after each chunk
+                target = self.walls.target if self.walls is not None else None
+                self.probes = Probes(scene, self.terms, self.neighbors.half, target, MAX_CHUNK + 1, self.device)
+            self.probe_rows: list[tuple[np.ndarray, np.ndarray]] = []  # drained, not yet written
             # the small device arrays a redone chunk restores, and their copies at its start
             self._chunk_start = (
-                self.clock, self.stats, self.neighbors.motion, self.neighbors.stale, *self.scheme.device_arrays,
+                self.clock, self.stats, self.neighbors.motion, self.neighbors.stale, *self.device_state,
             )  # fmt: skip
             self._chunk_saved = tuple(wp.empty_like(a) for a in self._chunk_start)
         self.domain, self.domain_box = make_domain(scene, container)
@@ -154,6 +160,11 @@ class Simulation:
         says which particle each row is."""
         return self.state.field(name)
 
+    @property
+    def device_state(self) -> tuple[wp.array, ...]:
+        """The small device arrays of the scheme and the probes that a checkpoint keeps."""
+        return (*self.scheme.device_arrays, *(self.probes.device_arrays if self.probes is not None else ()))
+
     # -- substeps ----------------------------------------------------------------------------
     def substep(self, frame_end: float) -> None:
         """One step, its Δt limited so that the clock does not pass ``frame_end`` (s)."""
@@ -184,6 +195,8 @@ class Simulation:
             cadence = self.cadence if self.exact_rebuilds else self.neighbors.cadence_for(MAX_CADENCE)
             if not (overflowed or stale):
                 self.cadence = cadence
+                if self.probes is not None:
+                    self.probe_rows.append(self.probes.drain())
                 return
             self.steps -= ran
             self.redone_chunks += 1
@@ -226,6 +239,8 @@ class Simulation:
         else:
             wp.launch(choose_time_step, 1, inputs=(self.stats, self.clock, self.limits))
         self.scheme.correct(self)
+        if self.probes is not None:  # the state this substep's forces came from
+            self.probes.sample(self)
         wp.launch(
             self._integrate,
             whole_blocks(self.state.count),

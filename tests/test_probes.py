@@ -1,0 +1,110 @@
+"""Probes (issue 33): instruments sampled inside the step loop, read against analytic fields."""
+
+import json
+
+import numpy as np
+import pytest
+
+from tests.test_hydrostatic import CONFIG
+from warpsph.cli import main
+from warpsph.io.export import read_run_frames
+from warpsph.io.probes_csv import read_probes
+from warpsph.reader import load_scene
+from warpsph.run import run_scene
+
+RHO_G = 1000.0 * 9.81
+PROBES = (
+    "probes=[{name: p3, type: pressure, position: [0.0, 0.03, 0.025], rate: 200},"
+    "{name: p6, type: pressure, position: [0.0, 0.06, 0.025], rate: 200},"
+    "{name: p9, type: pressure, position: [0.1, 0.09, 0.025], rate: 200, radius: 0.002},"
+    "{name: gauge, type: elevation, position: [0.05, 0.005, 0.025], height: 0.19, rate: 200},"
+    "{name: u, type: velocity, position: [0.05, 0.06, 0.025], every_substeps: 25},"
+    "{name: load, type: force, target: walls, position: [0.05, 0.0, 0.025], rate: 200}]"
+)
+
+
+@pytest.fixture(scope="module")
+def tank(tmp_path_factory):
+    """The tank of configs/hydrostatic.yaml, started at ρ0 g d (gravity on at once) and settled."""
+    sets = ["device=cpu", "fluid_blocks.0.hydrostatic=true", "physics.gravity_ramp_time=0.0", PROBES]
+    scene = load_scene(CONFIG, sets)
+    out = tmp_path_factory.mktemp("probes")
+    manifest = run_scene(scene, out, progress=False)
+    columns, rows = read_probes(out)
+    return scene, out, manifest, dict(zip(columns, rows.T))
+
+
+def test_the_columns_are_named_by_the_probes_in_si_units(tank):
+    _, out, manifest, table = tank
+    expected = ["time", "p3", "p6", "p9", "gauge", "u_x", "u_y", "u_z",
+                "load_x", "load_y", "load_z", "load_mx", "load_my", "load_mz"]  # fmt: skip
+    assert list(table) == expected == manifest["probes"]["columns"]
+    assert manifest["probes"]["rows"] == len(table["time"]) > 100
+    assert (out / "probes.csv").read_text().splitlines()[0] == ",".join(expected)
+
+
+def test_wall_sensors_read_rho_g_depth_of_the_column_at_its_start(tank):
+    """At t = 0 each particle's pressure is ρ0 g d by construction: a transducer on a side wall,
+    Shepard-interpolated over the fluid within h, reads ρ0 g (H − y) within 1 %."""
+    _, _, _, table = tank
+    assert table["time"][0] == 0.0
+    for name, y in (("p3", 0.03), ("p6", 0.06), ("p9", 0.09)):
+        assert abs(table[name][0] / (RHO_G * (0.12 - y)) - 1.0) < 0.01, name
+
+
+def test_a_rate_samples_at_the_first_substep_after_each_period(tank):
+    scene, _, manifest, table = tank
+    rated = ~np.isnan(table["p3"])
+    times = table["time"][rated]
+    k = np.arange(len(times))
+    assert len(times) == 200  # k/200 s for k < 200: the run ends at 1 s
+    assert np.all(times >= k / 200.0 - 1e-12) and np.all(times < k / 200.0 + scene.time.max_dt)
+    # every 25 substeps: rows of its own between the rated ones, one in 25 substeps
+    counted = ~np.isnan(table["u_x"])
+    assert (counted & ~rated).any() and abs(counted.sum() - manifest["steps"] / 25) <= 1
+    assert np.all(np.diff(table["time"]) > 0.0)
+
+
+def test_a_gauge_reads_the_settled_surface_within_a_quarter_spacing(tank):
+    scene, out, _, table = tank
+    frame = read_run_frames(out)[-1]
+    # the column's height at its mean density: twelve layers of Δx, compressed by ρ/ρ0
+    surface = 0.12 * scene.physics.rest_density / frame["density"].mean()
+    settled = table["time"] > 0.8
+    gauge = 0.005 + np.nanmean(table["gauge"][settled])
+    assert abs(gauge - surface) < 0.25 * scene.particles.spacing
+
+
+def test_the_load_on_the_walls_is_the_fluids_weight(tank):
+    scene, _, manifest, table = tank
+    weight = manifest["particles"] * scene.physics.rest_density * scene.particles.spacing**3 * 9.81
+    settled = table["time"] > 0.8
+    assert abs(-np.nanmean(table["load_y"][settled]) / weight - 1.0) < 0.01
+    assert np.nanmean(np.abs(table["load_x"][settled])) < 0.01 * weight
+    # about the floor's centre the weight has no moment (the column is centred on it)
+    assert np.nanmean(np.abs(table["load_mz"][settled])) < 0.01 * weight * 0.05
+
+
+def test_a_resumed_run_continues_the_probes_without_a_gap_or_a_repeat(tmp_path):
+    sets = ["--set=" + PROBES, "--set=time.end_time=0.15", "--set=output.checkpoint={every_frames: 1}",
+            "--set=output.formats=[npz]"]  # fmt: skip
+    assert main(["run", str(CONFIG), "--out", str(tmp_path / "whole"), "--device", "cpu", "--quiet", *sets]) == 0
+    cut = ["run", str(CONFIG), "--out", str(tmp_path / "cut"), "--device", "cpu", "--quiet", *sets]
+    assert main([*cut, "--end-time", "0.05"]) == 0
+    # the cut run went on past its last checkpoint before it stopped: rows the resume must drop
+    with open(tmp_path / "cut" / "probes.csv", "a") as f:
+        f.write("0.051,1,2,3,4,5,6,7,8,9,10,11,12,13\n")
+    assert main(["run", "--resume", str(tmp_path / "cut"), "--end-time", "0.15", "--quiet"]) == 0
+    whole, cut_csv = ((tmp_path / d / "probes.csv").read_text() for d in ("whole", "cut"))
+    assert whole == cut_csv
+    times = read_probes(tmp_path / "cut")[1][:, 0]
+    assert np.all(np.diff(times) > 0.0)
+    assert json.loads((tmp_path / "cut" / "manifest.json").read_text())["probes"]["rows"] == len(times)
+
+
+def test_plot_draws_every_probe_of_a_run(tank, tmp_path):
+    _, out, _, _ = tank
+    assert main(["plot", str(out), "--out", str(tmp_path / "plots")]) == 0
+    drawn = sorted(p.name for p in (tmp_path / "plots").glob("*.png"))
+    assert drawn == ["gauge.png", "load.png", "p3.png", "p6.png", "p9.png", "u.png"]
+    assert all((tmp_path / "plots" / name).stat().st_size > 5000 for name in drawn)

@@ -1,0 +1,334 @@
+"""Probes: instruments sampled on the device inside the step loop, each at its own rate, as a
+transducer, a wave gauge or a load cell samples an experiment (``scene.probes``).
+
+A substep samples the state it starts from (positions, velocities, and the pressure the scheme
+computed for them; time t − Δt), after the scheme's correction and before the integration, so a
+probe reads what the forces of that substep were computed from. One launch decides which probes
+are due (a rate's k/rate s passed, or every N substeps) and takes a row of the device buffer for
+them; the interpolations then run over the probes' points, the loads over the fluid's wall
+neighbours, and a last launch writes the row (NaN for probes not due). The driver drains the
+buffer after each chunk, so it holds at most a chunk's substeps.
+
+Interpolation at a point x (pressure, velocity, the gauge's colour function): Shepard-normalised
+sums over the fluid within h, f(x) = Σ_j V_j f_j W_j / Σ_j V_j W_j, V_j = m/ρ_j, spiky W at the
+distance from x (less a transducer face's radius); the colour c(x) = Σ_j V_j W_j is 1 inside the
+fluid and ½ about its surface. The cells walked are those of the last list build, which particles
+have left by less than half the lists' skin, so the walk's radius is h (1 + skin) plus the face's.
+Loads: the pressure and friction pair terms of the walls (:func:`warpsph.core.accelerations.wall_term`)
+on each fluid particle of mass ρ0 Δx³, their reactions summed by the wall particle's target (the
+container, or a gate) with their moments about the origin, moved to each probe's point.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import warp as wp
+
+from warpsph.config import Scene
+from warpsph.core.accelerations import wall_reads, wall_term
+from warpsph.core.cells import Cells, line_rows, span, wrapped
+from warpsph.core.neighbors import SKIN, Neighbors, separation
+from warpsph.core.pairs import FluidFields, WallFields, fluid_gather, wall_gather, wall_sum
+from warpsph.core.terms import SphParams, Terms
+from warpsph.kernels import spiky
+
+PRESSURE, ELEVATION, VELOCITY, FORCE = 0, 1, 2, 3
+KINDS = {"pressure": PRESSURE, "elevation": ELEVATION, "velocity": VELOCITY, "force": FORCE}
+COLUMNS = {"pressure": ("",), "elevation": ("",), "velocity": ("_x", "_y", "_z"),
+           "force": ("_x", "_y", "_z", "_mx", "_my", "_mz")}  # fmt: skip
+GAUGE_STEP = 0.25  # a gauge's points, in spacings apart
+
+PointSums = wp.types.vector(length=5, dtype=float)  # Σ V W, Σ V W p, Σ V W v (3)
+Load = wp.types.vector(length=6, dtype=float)  # F (3), Σ x × F (3)
+
+
+@wp.struct
+class Schedule:
+    """The probes' clocks and the row they write (device arrays, one entry a probe unless said)."""
+
+    hz: wp.array(dtype=wp.float64)  # samples a simulated second; 0: every ``every`` substeps
+    every: wp.array(dtype=int)
+    next_time: wp.array(dtype=wp.float64)  # s
+    ticks: wp.array(dtype=int)  # substeps since the last sample
+    due: wp.array(dtype=int)
+    state: wp.array(dtype=int)  # [the row this substep writes or −1, rows taken, a load is due]
+    times: wp.array(dtype=wp.float64)  # the buffer's times (s)
+
+
+@wp.kernel(enable_backward=False)
+def begin_sampling(clock: wp.array(dtype=wp.float64), kind: wp.array(dtype=int), schedule: Schedule, rows: int):
+    """Which probes are due at the state's time t − Δt; a row of the buffer for them, if any."""
+    t = clock[0] - clock[1]
+    taken = int(0)
+    loads = int(0)
+    for k in range(schedule.hz.shape[0]):
+        due = int(0)
+        hz = schedule.hz[k]
+        if hz > wp.float64(0.0):
+            if t >= schedule.next_time[k]:
+                due = 1
+                schedule.next_time[k] = (wp.floor(t * hz) + wp.float64(1.0)) / hz
+        else:
+            schedule.ticks[k] = schedule.ticks[k] + 1
+            if schedule.ticks[k] >= schedule.every[k]:
+                due = 1
+                schedule.ticks[k] = 0
+        schedule.due[k] = due
+        taken = taken | due
+        if due != 0 and kind[k] == FORCE:
+            loads = 1
+    row = int(-1)
+    if taken != 0 and schedule.state[1] < rows:
+        row = schedule.state[1]
+        schedule.state[1] = row + 1
+        schedule.times[row] = t
+    schedule.state[0] = row
+    schedule.state[2] = loads * int(row >= 0)
+
+
+@wp.kernel(enable_backward=False)
+def sample_points(
+    cells: Cells,
+    nbrs: Neighbors,
+    fluid: FluidFields,
+    params: SphParams,
+    schedule: Schedule,
+    probe_of: wp.array(dtype=int),
+    points: wp.array(dtype=wp.vec3),
+    face: wp.array(dtype=float),
+    sums: wp.array(dtype=PointSums),
+):
+    """Σ V W, Σ V W p and Σ V W v at each point of a probe due (the walk of the last build's cells)."""
+    q = wp.tid()
+    k = probe_of[q]
+    if schedule.state[0] < 0 or schedule.due[k] == 0:
+        return
+    x = points[q]
+    h = params.support_radius
+    radius = face[k]
+    lo, count = span(cells, x, h * (1.0 + SKIN) + radius)
+    dims = cells.dims
+    total = PointSums()
+    for dz in range(count[2]):
+        cz = wrapped(lo[2] + dz, dims[2])
+        for dy in range(count[1]):
+            line = (cz * dims[1] + wrapped(lo[1] + dy, dims[1])) * dims[0]
+            for piece in range(2):
+                first, last = line_rows(cells, line, lo[0], count[0], piece)
+                for j in range(first, last):
+                    r = wp.max(wp.length(separation(nbrs, x, fluid.x[j])) - radius, 0.0)
+                    if r < h:
+                        rho = fluid.density[j]
+                        w = params.mass / rho * spiky(r, h)
+                        v = fluid.v[j]
+                        total += PointSums(w, w * fluid.pressure[j], w * v[0], w * v[1], w * v[2])
+    sums[q] = total
+
+
+def load_kernel(terms: Terms, half: bool) -> wp.Kernel:
+    """Each fluid row's wall pair terms deposited in the wall particles (``wall_force``, m/s² of a
+    fluid particle, summed), when a load is due."""
+    own_reads = ("v", "density", "pressure")
+    gather = fluid_gather(*own_reads)
+    pair = wall_term(terms, True, half)
+    over_walls = wall_sum(wall_gather(*wall_reads(terms, True)), pair, half, scatter=True)
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def wall_loads(
+        nbrs: Neighbors,
+        fluid: FluidFields,
+        walls: WallFields,
+        params: SphParams,
+        schedule: Schedule,
+        wall_force: wp.array(dtype=wp.vec3),
+    ):
+        i = wp.tid()
+        if schedule.state[2] == 0:
+            return
+        own = wp.static(gather)(fluid, i)
+        over_walls(nbrs, i, 0, own, walls, params, wp.vec3(0.0), wp.vec3(0.0), wall_force)
+
+    return wall_loads
+
+
+@wp.kernel(enable_backward=False)
+def sum_loads(
+    schedule: Schedule,
+    wall_x: wp.array(dtype=wp.vec3),
+    target: wp.array(dtype=int),
+    particle_mass: float,
+    wall_force: wp.array(dtype=wp.vec3),
+    loads: wp.array(dtype=Load),
+):
+    """The fluid's force on each target, −Σ m a_ib, and its moment about the origin; the wall
+    particles' deposits cleared for the next sample."""
+    b = wp.tid()
+    if schedule.state[2] == 0:
+        return
+    f = -particle_mass * wall_force[b]
+    wall_force[b] = wp.vec3(0.0)
+    if wp.dot(f, f) > 0.0:
+        m = wp.cross(wall_x[b], f)
+        wp.atomic_add(loads, target[b], Load(f[0], f[1], f[2], m[0], m[1], m[2]))
+
+
+@wp.kernel(enable_backward=False)
+def finish_sampling(
+    schedule: Schedule,
+    kind: wp.array(dtype=int),
+    column: wp.array(dtype=int),
+    width: wp.array(dtype=int),
+    first_point: wp.array(dtype=int),
+    point_count: wp.array(dtype=int),
+    origin: wp.array(dtype=wp.vec3),
+    step: wp.array(dtype=float),
+    target: wp.array(dtype=int),
+    sums: wp.array(dtype=PointSums),
+    loads: wp.array(dtype=Load),
+    columns: int,
+    values: wp.array(dtype=float),
+):
+    """Probe k's columns of the row: its value, or NaN where it was not due."""
+    k = wp.tid()
+    row = schedule.state[0]
+    if row < 0:
+        return
+    c = row * columns + column[k]
+    kk = kind[k]
+    for a in range(width[k]):
+        values[c + a] = wp.nan
+    if schedule.due[k] == 0:
+        return
+    p0 = first_point[k]
+    s = sums[p0]
+    if kk == PRESSURE:
+        values[c] = wp.where(s[0] > 0.0, s[1] / wp.max(s[0], 1.0e-30), 0.0)
+    elif kk == VELOCITY:
+        for a in range(3):
+            values[c + a] = wp.where(s[0] > 0.0, s[2 + a] / wp.max(s[0], 1.0e-30), 0.0)
+    elif kk == ELEVATION:
+        # from the gauge's foot up: the first point where the colour falls below ½, interpolated
+        n = point_count[k]
+        height = float(0.0)
+        if s[0] >= 0.5:
+            height = float(n - 1) * step[k]
+            found = int(0)
+            for q in range(1, n):
+                below = sums[p0 + q][0]
+                if found == 0 and below < 0.5:
+                    above = sums[p0 + q - 1][0]
+                    height = (float(q - 1) + (above - 0.5) / (above - below)) * step[k]
+                    found = 1
+        values[c] = height
+    else:
+        load = loads[target[k]]
+        f = wp.vec3(load[0], load[1], load[2])
+        m = wp.vec3(load[3], load[4], load[5]) - wp.cross(origin[k], f)
+        for a in range(3):
+            values[c + a] = f[a]
+            values[c + 3 + a] = m[a]
+
+
+class Probes:
+    """The scene's probes on the device: their points, schedule and buffer of rows."""
+
+    def __init__(self, scene: Scene, terms: Terms, half: bool, wall_target: np.ndarray | None, rows: int, device):
+        probes, dx = scene.probes, scene.particles.spacing
+        self.terms, self.half, self.rows = terms, half, rows
+        self.particle_mass = scene.physics.rest_density * dx**3
+        g = np.asarray(scene.physics.gravity, dtype=float)
+        up = -g / max(float(np.linalg.norm(g)), 1e-30) if np.any(g) else np.array([0.0, 1.0, 0.0])
+        self.names: list[str] = [p.name + suffix for p in probes for suffix in COLUMNS[p.type]]
+        kind, column, first, count, step, points, probe_of = [], [], [], [], [], [], []
+        col = 0
+        for k, p in enumerate(probes):
+            kind.append(KINDS[p.type])
+            column.append(col)
+            col += len(COLUMNS[p.type])
+            first.append(len(points))
+            if p.type == "elevation":
+                spacing = GAUGE_STEP * dx
+                n = math.floor(p.height / spacing) + 1
+                points += [np.add(p.position, q * spacing * up) for q in range(n)]
+                step.append(spacing)
+            else:
+                points.append(np.asarray(p.position, dtype=float))
+                step.append(0.0)
+            count.append(len(points) - first[-1])
+            probe_of += [k] * count[-1]
+        targets = [0 if p.type != "force" or p.target == "walls" else 1 + int(p.target[5:]) for p in probes]
+        with wp.ScopedDevice(device):
+            self.kind = wp.array(kind, dtype=int)
+            self.column = wp.array(column, dtype=int)
+            self.width = wp.array([len(COLUMNS[p.type]) for p in probes], dtype=int)
+            self.first_point = wp.array(first, dtype=int)
+            self.point_count = wp.array(count, dtype=int)
+            self.step = wp.array(step, dtype=float)
+            self.origin = wp.array(np.array([p.position for p in probes], dtype=float), dtype=wp.vec3)
+            self.face = wp.array([getattr(p, "radius", 0.0) for p in probes], dtype=float)
+            self.target = wp.array(targets, dtype=int)
+            self.points = wp.array(np.array(points, dtype=float), dtype=wp.vec3)
+            self.probe_of = wp.array(probe_of, dtype=int)
+            self.sums = wp.zeros(len(points), dtype=PointSums)
+            self.loads = wp.zeros(1 + len(scene.gates), dtype=Load)
+            self.wall_target = wp.array(wall_target, dtype=int) if wall_target is not None else None
+            self.wall_force = wp.zeros(len(wall_target), dtype=wp.vec3) if wall_target is not None else None
+            self.schedule = Schedule()
+            self.schedule.hz = wp.array([p.hz for p in probes], dtype=wp.float64)
+            self.schedule.every = wp.array([p.every_substeps or 0 for p in probes], dtype=int)
+            self.schedule.next_time = wp.zeros(len(probes), dtype=wp.float64)
+            self.schedule.ticks = wp.zeros(len(probes), dtype=int)
+            self.schedule.due = wp.zeros(len(probes), dtype=int)
+            self.schedule.state = wp.zeros(3, dtype=int)
+            self.schedule.times = wp.zeros(rows, dtype=wp.float64)
+            self.values = wp.zeros(rows * len(self.names), dtype=float)
+        self.loaded = any(p.type == "force" for p in probes)
+        self._loads = load_kernel(terms, half) if self.loaded else None
+
+    @property
+    def device_arrays(self) -> tuple[wp.array, ...]:
+        """What a redone chunk restores and a checkpoint keeps: the clocks and the rows taken."""
+        s = self.schedule
+        return (s.next_time, s.ticks, s.state)
+
+    def sample(self, sim) -> None:
+        """Launch the substep's sampling (no host synchronisation)."""
+        st, n = sim.state, sim.state.count
+        wp.launch(begin_sampling, 1, inputs=(sim.clock, self.kind, self.schedule, self.rows))
+        fluid = st.fields()
+        wp.launch(
+            sample_points, len(self.points),
+            inputs=(sim.neighbors.cells.view, sim.neighbors.view, fluid, sim.params, self.schedule, self.probe_of,
+                    self.points, self.face),
+            outputs=(self.sums,),
+        )  # fmt: skip
+        if self.loaded:
+            self.loads.zero_()
+            wp.launch(self._loads, n, inputs=(sim.neighbors.view, fluid, sim.wall_fields, sim.params, self.schedule),
+                      outputs=(self.wall_force,))  # fmt: skip
+            wp.launch(
+                sum_loads, len(self.wall_target),
+                inputs=(self.schedule, sim.walls.x, self.wall_target, self.particle_mass),
+                outputs=(self.wall_force, self.loads),
+            )  # fmt: skip
+        wp.launch(
+            finish_sampling, len(self.kind),
+            inputs=(self.schedule, self.kind, self.column, self.width, self.first_point, self.point_count, self.origin,
+                    self.step, self.target, self.sums, self.loads, len(self.names)),
+            outputs=(self.values,),
+        )  # fmt: skip
+
+    def drain(self) -> tuple[np.ndarray, np.ndarray]:
+        """The rows sampled since the last drain, as (times (k,), values (k, columns)), and the
+        buffer emptied (a host read)."""
+        state = self.schedule.state.numpy()
+        k = int(state[1])
+        if k == 0:
+            return np.zeros(0), np.zeros((0, len(self.names)))
+        times = self.schedule.times.numpy()[:k].copy()
+        values = self.values.numpy()[: k * len(self.names)].reshape(k, len(self.names)).copy()
+        state[1] = 0
+        self.schedule.state.assign(state)
+        return times, values
