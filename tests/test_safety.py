@@ -38,6 +38,12 @@ def refused(args: list[str], capsys, says: str) -> str:
     return err
 
 
+def interruptible() -> None:
+    """In a child: Ctrl-C's default, even where the tests run in the background of a shell (whose
+    children start with SIGINT ignored, so Python would install no KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def tree(root: Path) -> dict[str, str]:
     """Every file under ``root`` with its SHA-256 (the lock's contents, a pid, left out)."""
     return {
@@ -362,7 +368,8 @@ def test_of_two_concurrent_runs_into_one_folder_the_second_refuses(tmp_path):
     (tmp_path / "tank.yaml").write_text(TANK)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "warpsph.cli", "run", "tank.yaml", "--out", "run", "--device", "cpu", "--quiet"]
-    first = subprocess.Popen([*cmd, "--end-time", "20"], cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
+    first = subprocess.Popen([*cmd, "--end-time", "20"], cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True,
+                             preexec_fn=interruptible)  # fmt: skip
     deadline = time.monotonic() + 120
     while not (tmp_path / "run" / "scene.resolved.yaml").exists():
         assert time.monotonic() < deadline and first.poll() is None, first.stderr.read()
@@ -485,7 +492,7 @@ def test_ctrl_c_says_where_the_run_stopped_and_the_resume_repeats_the_uninterrup
     assert main(["run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "full"), "--quiet", longer]) == 0
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "warpsph.cli", "run", str(tmp_path / "s.yaml"), "--out", "cut", "--quiet", longer]
-    process = subprocess.Popen(cmd, cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(cmd, cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True, preexec_fn=interruptible)
     deadline = time.monotonic() + 120
     while not (tmp_path / "cut" / "checkpoints" / "checkpoint_00001.npz").exists():
         assert time.monotonic() < deadline and process.poll() is None

@@ -65,8 +65,8 @@ def normals_kernel(half: bool, lanes: int = 1) -> wp.Kernel:
 
 
 def wall_reads(terms: Terms, with_pressure: bool) -> tuple[str, ...]:
-    """What :func:`wall_term` reads of a wall particle besides x and Ψ."""
-    return (("v",) if terms.wall_friction else ()) + (("sums",) if with_pressure else ())
+    """What :func:`wall_term` reads of a wall particle besides x."""
+    return ("psi",) + (("v",) if terms.wall_friction else ()) + (("sums",) if with_pressure else ())
 
 
 @functools.cache
@@ -162,7 +162,7 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
                     )  # fmt: skip
         return f, -f
 
-    over_fluid = fluid_sum(gather, pair_acceleration, half, lanes, turn)
+    over_fluid = fluid_sum(gather, pair_acceleration, half, lanes, turn, skip_past_end=True)
     over_walls = None
     if model is not None:
         over_walls = wall_sum(

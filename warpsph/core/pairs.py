@@ -82,7 +82,7 @@ class WallPoint:
 
 
 FLUID_READS = ("v", "accel", "density", "pressure", "normal", "kappa")
-WALL_READS = ("v", "sums")
+WALL_READS = ("psi", "v", "sums")
 
 
 @functools.cache
@@ -115,15 +115,16 @@ def fluid_gather(*reads: str) -> wp.Function:
 
 @functools.cache
 def wall_gather(*reads: str) -> wp.Function:
-    """gather(walls, b) → the :class:`WallPoint` of wall particle b: x, Ψ, and those of ``reads``."""
+    """gather(walls, b) → the :class:`WallPoint` of wall particle b: x, and those of ``reads``."""
     assert set(reads) <= set(WALL_READS), reads
-    v, sums = (name in reads for name in WALL_READS)
+    psi, v, sums = (name in reads for name in WALL_READS)
 
     @wp.func
     def gather(walls: WallFields, b: int):
         p = WallPoint()
         p.x = walls.x[b]
-        p.psi = walls.psi[b]
+        if wp.static(psi):
+            p.psi = walls.psi[b]
         if wp.static(v):
             p.v = walls.v[b]
         if wp.static(sums):
@@ -135,14 +136,19 @@ def wall_gather(*reads: str) -> wp.Function:
 
 @functools.cache
 def fluid_sum(
-    gather: wp.Function, pair: wp.Function, half: bool, lanes: int = 1, turn: int = 2, in_order: bool = False
-) -> wp.Function:
+    gather: wp.Function, pair: wp.Function, half: bool, lanes: int = 1, turn: int = 2, in_order: bool = False,
+    skip_past_end: bool = False,
+) -> wp.Function:  # fmt: skip
     """sum(nbrs, i, lane, own, fields, params, total, zero, back) → ``total`` plus ``pair``'s
     ``share_i`` over row i's fluid neighbours (lane ``lane`` of ``lanes`` takes every lanes-th turn
-    of ``turn`` neighbours; the caller sums the lanes); ``zero``, of the shares' type, stands for
-    the neighbours a turn reads past the row's end. A turn's shares are added together, then to the
-    total, or one by one in neighbour order (``in_order``). ``half``: ``share_j`` goes to
-    ``back[j]``."""
+    of ``turn`` neighbours; the caller sums the lanes); ``zero`` is of the shares' type. A turn's
+    shares are added together, then to the total, or one by one in neighbour order (``in_order``).
+    ``half``: ``share_j`` goes to ``back[j]``.
+
+    The neighbours a turn reads past the row's end are weighed by 0, or, ``skip_past_end``, not
+    computed: for a costly pair term the branch is cheaper (a wasted pair costs a CPU's half lists
+    of accelerations ~4 %), for a cheap one it costs a GPU registers (the density pass: 47 instead
+    of 40 on sm_90)."""
     assert turn in (2, 4)
     assert not half or (lanes == 1 and turn == 2), "half lists: one thread a row, two neighbours a turn"
 
@@ -164,13 +170,23 @@ def fluid_sum(
                 p3 = wp.static(gather)(fields, j3)
             s0, b0 = wp.static(pair)(separation(nbrs, own.x, p0.x), own, p0, params)
             s1, b1, s2, s3 = zero, zero, zero, zero
-            if w1 > 0.0:  # not past the row's end (a wasted pair costs a CPU's half lists ~4 %)
+            if wp.static(skip_past_end):  # a branch round each pair past the first
+                if w1 > 0.0:
+                    s1, b1 = wp.static(pair)(separation(nbrs, own.x, p1.x), own, p1, params)
+                if wp.static(turn == 4):
+                    if w2 > 0.0:
+                        s2, _ = wp.static(pair)(separation(nbrs, own.x, p2.x), own, p2, params)
+                    if w3 > 0.0:
+                        s3, _ = wp.static(pair)(separation(nbrs, own.x, p3.x), own, p3, params)
+            else:  # every pair computed, those past the end weighed by 0
                 s1, b1 = wp.static(pair)(separation(nbrs, own.x, p1.x), own, p1, params)
-            if wp.static(turn == 4):
-                if w2 > 0.0:
+                s1 = w1 * s1
+                b1 = w1 * b1
+                if wp.static(turn == 4):
                     s2, _ = wp.static(pair)(separation(nbrs, own.x, p2.x), own, p2, params)
-                if w3 > 0.0:
                     s3, _ = wp.static(pair)(separation(nbrs, own.x, p3.x), own, p3, params)
+                    s2 = w2 * s2
+                    s3 = w3 * s3
             if wp.static(in_order):
                 out = out + s0
                 out = out + s1

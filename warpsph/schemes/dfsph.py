@@ -108,7 +108,7 @@ def density_factor_kernel(boundary: bool, half: bool) -> wp.Kernel:
     the :data:`FactorSums` of earlier rows."""
     gather = fluid_gather()
     over_fluid = fluid_sum(gather, fluid_factor_shares, half, in_order=True)
-    over_walls = wall_sum(wall_gather("v"), wall_factor_shares, half)
+    over_walls = wall_sum(wall_gather("psi", "v"), wall_factor_shares, half)
 
     @wp.kernel(enable_backward=False, module="unique")
     def density_and_factor(

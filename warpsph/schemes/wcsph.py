@@ -71,7 +71,7 @@ def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
         return share, share
 
     over_fluid = fluid_sum(fluid_gather(*reads), fluid_share, half, lanes, neighbours_a_turn(half))
-    over_walls = wall_sum(wall_gather(*reads), wall_share, half, lanes)
+    over_walls = wall_sum(wall_gather("psi", *reads), wall_share, half, lanes)
     gathers = model is not None and model.pressure_share is not None
     scatter = wall_sum(wall_gather(), model.pressure_share, half, lanes, scatter=True) if gathers else None
 
