@@ -108,6 +108,11 @@ READER = {
         ["physics.solver=dfsph", "physics.density=summation", "physics.eos={type: tait, gamma: 3.0}"],
         "physics.eos.gamma: does nothing here",
     ),
+    "ignored: density diffusion with a summation density": (
+        TANK,
+        ["physics.density=summation", "fluid_blocks.0.hydrostatic=false", "physics.density_diffusion={delta: 0.1}"],
+        "physics.density_diffusion: does nothing here",
+    ),
     "ignored: wall friction without walls": (
         TANK,
         ["container=null", "physics.wall_friction=0.1"],

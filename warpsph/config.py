@@ -257,6 +257,20 @@ class SurfaceTension(_Model):
     """Apply it only to surface particles (|n_i| > surface_threshold), as Wang 2023 does."""
 
 
+class DensityDiffusion(_Model):
+    """δ-SPH density diffusion of WCSPH's continuity equation (Molteni & Colagrossi 2009):
+    Dρ_i/Dt += 2 δ h c Σ_j V_j (ρ_i − ρ_j − Δρ^H_ij) (x_ij·∇_i W_ij)/(|x_ij|² + 0.01 h²), V_j = m/ρ_j,
+    which damps the density noise of weak compressibility, pressure's above all."""
+
+    model: Literal["molteni2009", "fourtakas2019"] = "fourtakas2019"
+    """``molteni2009``: Δρ^H = 0, the whole density difference diffused (in a column at rest it
+    diffuses the hydrostatic profile too); ``fourtakas2019``: its departure from the hydrostatic
+    difference, Δρ^H_ij the EOS's density of ρ0 g·x_ij (Fourtakas et al. 2019, DualSPHysics'
+    default), taken odd in x_ij so that each pair's shares cancel."""
+    delta: Annotated[float, Field(ge=0.0, le=1.0)] = 0.1
+    """δ (dimensionless): 0.1, as both papers."""
+
+
 class DFSPHSolve(_Model):
     """When DFSPH's iterative solves stop (Bender & Koschier 2017, §4: the mean error, as a
     fraction of ρ0; the papers' defaults)."""
@@ -333,6 +347,8 @@ class Physics(_Model):
     equation (keeps free-surface particles at ρ0; drifts in jets and sprays)."""
     clamp_negative_pressure: bool = True
     """Set p = max(p, 0): free-surface particles lack neighbours and would otherwise attract."""
+    density_diffusion: DensityDiffusion | None = None
+    """δ-SPH diffusion of WCSPH's continuity density (``density: continuity``); none: off."""
 
     @model_validator(mode="after")
     def _known_models(self) -> Physics:
@@ -708,6 +724,9 @@ class Scene(_Model):
         unused = []
         if phys.solver != "dfsph" and phys.dfsph != DFSPHSolve():
             unused.append(("physics.dfsph", "sets DFSPH's solves; physics.solver is " + phys.solver))
+        if phys.density_diffusion is not None and (phys.solver != "wcsph" or phys.density != "continuity"):
+            unused.append(("physics.density_diffusion", "it diffuses WCSPH's continuity density; the density "
+                           f"here is {phys.solver}'s {phys.density}"))  # fmt: skip
         if phys.solver == "dfsph" and phys.eos.type == "tait" and phys.eos.gamma != TaitEOS().gamma:
             unused.append(("physics.eos.gamma", "DFSPH uses only the EOS's speed_of_sound"))
         if self.container is None and phys.wall_friction != 0.0:

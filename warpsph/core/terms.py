@@ -28,6 +28,7 @@ class SphParams:
     surface_threshold: float  # l of Wang 2023 (dimensionless)
     gravity: wp.vec3  # g (m/s²)
     gravity_ramp_time: float  # s; 0 = gravity on from the start
+    diffusion: float  # δ h c (m²/s) of the density diffusion; 0 = off
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,7 @@ class Terms:
     moving_walls: bool
     summation: bool
     periodic: bool
+    density_diffusion: str | None = None  # its model (physics.density_diffusion), None: off
 
     @classmethod
     def from_scene(cls, scene: Scene) -> Terms:
@@ -63,6 +65,7 @@ class Terms:
             moving_walls=walls and bool(scene.gates),
             summation=phys.density == "summation",
             periodic=bool(scene.periodic),
+            density_diffusion=phys.density_diffusion.model if phys.density_diffusion else None,
         )
 
 
@@ -95,6 +98,8 @@ def make_params(scene: Scene) -> SphParams:
     params.surface_threshold = st.surface_threshold if st else 0.0
     params.gravity = wp.vec3(*phys.gravity)
     params.gravity_ramp_time = phys.gravity_ramp_time
+    diffusion = phys.density_diffusion
+    params.diffusion = diffusion.delta * h * params.sound_speed if diffusion else 0.0
     return params
 
 

@@ -28,7 +28,7 @@ from warpsph.core.pairs import (
 )
 from warpsph.core.terms import SphParams, Terms, ramped_gravity
 from warpsph.forces.pressure import linear_pressure, tait_pressure
-from warpsph.kernels import density_rate_share, spiky
+from warpsph.kernels import density_rate_share, spiky, spiky_gradient_at
 
 
 @functools.cache
@@ -48,7 +48,8 @@ def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
     """
     tait, clamp, summation = terms.tait, terms.clamp_negative_pressure, terms.summation
     model = registry.boundary(terms.boundary) if terms.boundary else None
-    reads = () if summation else ("v",)  # a summation reads positions only
+    diffusion, hydrostatic = terms.density_diffusion is not None, terms.density_diffusion == "fourtakas2019"
+    reads = () if summation else ("v", "density") if diffusion else ("v",)  # a summation reads positions only
 
     @wp.func
     def density_share(d: wp.vec3, v_ij: wp.vec3, mass: float, params: SphParams):
@@ -61,8 +62,34 @@ def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
         return density_rate_share(d, v_ij, mass, params.gradient_scale, h)
 
     @wp.func
+    def hydrostatic_difference(d: wp.vec3, g: wp.vec3, params: SphParams):
+        """Δρ^H_ij (kg/m³) of Fourtakas 2019: the EOS's density of Δp = ρ0 g·x_ij, odd in x_ij
+        (½[ρ(Δp) − ρ(−Δp)], equal to its Taylor series to second order)."""
+        dp = params.rest_density * wp.dot(g, d)
+        if wp.static(tait):
+            b, n = params.eos_stiffness, 1.0 / params.eos_gamma
+            above, below = wp.pow(wp.max(1.0 + dp / b, 0.0), n), wp.pow(wp.max(1.0 - dp / b, 0.0), n)
+            return 0.5 * params.rest_density * (above - below)
+        return dp / params.eos_stiffness
+
+    @wp.func
+    def diffusion_shares(d: wp.vec3, own: FluidPoint, other: FluidPoint, params: SphParams):
+        """Molteni & Colagrossi 2009's δ-term for row i and for row j, (kg/m³/s)."""
+        h = params.support_radius
+        r2 = wp.dot(d, d)
+        gradient = params.gradient_scale * spiky_gradient_at(d, h)
+        difference = own.density - other.density
+        if wp.static(hydrostatic):
+            difference = difference - hydrostatic_difference(d, own.body, params)
+        c = 2.0 * params.diffusion * params.mass * difference * wp.dot(d, gradient) / (r2 + 0.01 * h * h)
+        return c / other.density, -c / own.density
+
+    @wp.func
     def fluid_share(d: wp.vec3, own: FluidPoint, other: FluidPoint, params: SphParams):
         share = density_share(d, own.v - other.v, params.mass, params)
+        if wp.static(diffusion):
+            mine, theirs = diffusion_shares(d, own, other, params)
+            return share + mine, share + theirs
         return share, share
 
     @wp.func
@@ -71,7 +98,7 @@ def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
         return share, share
 
     over_fluid = fluid_sum(fluid_gather(*reads), fluid_share, half, lanes, neighbours_a_turn(half))
-    over_walls = wall_sum(wall_gather("psi", *reads), wall_share, half, lanes)
+    over_walls = wall_sum(wall_gather("psi", *(() if summation else ("v",))), wall_share, half, lanes)
     gathers = model is not None and model.pressure_share is not None
     scatter = wall_sum(wall_gather(), model.pressure_share, half, lanes, scatter=True) if gathers else None
 
@@ -88,6 +115,8 @@ def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
     ):
         i, lane = row_of_thread(wp.tid(), lanes)
         own = wp.static(fluid_gather(*reads))(fluid, i)
+        if wp.static(hydrostatic):
+            own.body = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
         h = params.support_radius
         rho = float(0.0)
         if wp.static(summation):

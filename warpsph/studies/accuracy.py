@@ -112,6 +112,15 @@ def run_study(
     already completed with the same scene), then measure each run and write the study's table and
     plots; returns the rows."""
 
+    study, specs, key = study_specs(path, out_root, mode)
+    out = out_root / study.name
+    with claim_group(out_root, study.name, "study", path, [(s["id"], s["digest"]) for s in specs], mode, str(path)):
+        return _measure_study(path, study, specs, out, key, workers, dask, progress, mode)
+
+
+def study_specs(path: Path, out_root: Path, mode: Mode = "new") -> tuple[Study, list[dict], str]:
+    """The study, the batch specs of its runs (curve × value, each into ``out_root/<name>/<run>``)
+    and the key it varies first."""
     study, scene_path = load_study(path)
     out = out_root / study.name
     key, values = next(iter(study.vary.items()))
@@ -126,8 +135,12 @@ def run_study(
             specs.append({"id": run, "params": {"curve": curve, key: value}, "scene": scene.model_dump(mode="json"),
                           "out": str(out / run), "device": None, "resume": mode == "resume",
                           "digest": scene.digest()})  # fmt: skip
-    with claim_group(out_root, study.name, "study", path, [(s["id"], s["digest"]) for s in specs], mode, str(path)):
-        return _measure_study(path, study, specs, out, key, workers, dask, progress, mode)
+    return study, specs, key
+
+
+def measure_run(study: Study, spec: dict) -> dict[str, float]:
+    """The study's metrics of the run a spec wrote (its folder ``spec["out"]``)."""
+    return measure(study, scene_from_dict(spec["scene"], spec["id"]), read_run_frames(Path(spec["out"])))
 
 
 def _measure_study(path, study, specs, out, key, workers, dask, progress, mode) -> list[dict]:
@@ -147,9 +160,7 @@ def _measure_study(path, study, specs, out, key, workers, dask, progress, mode) 
             raise ConfigError(f"{path}: run {spec['id']} {record['status']}: {record.get('diagnostic', '')}")
         if progress:  # reading a run's frames back and measuring them takes a while too
             print(f"measuring {spec['id']} ({k + 1}/{len(specs)})", flush=True)
-        scene = scene_from_dict(spec["scene"], spec["id"])
-        frames = read_run_frames(Path(spec["out"]))
-        metrics = measure(study, scene, frames)
+        metrics = measure_run(study, spec)
         manifest = read_manifest(Path(spec["out"]))
         row = {
             "run": spec["id"], **spec["params"], "particles": record["particles"], "steps": record["steps"],
@@ -159,13 +170,30 @@ def _measure_study(path, study, specs, out, key, workers, dask, progress, mode) 
             **{k: v for k, v in metrics.items() if k != ERROR_OF[study.metric]},
         }  # fmt: skip
         if study.metric == "dam_break_front":
+            scene, frames = scene_from_dict(spec["scene"], spec["id"]), read_run_frames(Path(spec["out"]))
             row["_front"] = dam_break_front(frames, scene)
             row["_height"] = residual_height(frames, scene)
         rows.append(row)
     if study.metric == "dam_break_front" and key == "particles.spacing":
         add_difference_from_finest(rows, key)
-    write_outputs(study, out, key, rows)
+    write_outputs(study, out, key, rows, provenance(path, rows))
     return rows
+
+
+def provenance(path: Path, rows: list[dict]) -> str:
+    """Which command, commit, devices and date made a study's table (so that it can be made again)."""
+    import datetime
+    import subprocess
+
+    try:
+        found = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=10,
+                               cwd=Path(__file__).parent)  # fmt: skip
+        commit = found.stdout.strip() or "unknown"
+    except OSError:
+        commit = "unknown"
+    devices = ", ".join(sorted({str(r["device"]) for r in rows}))
+    today = datetime.date.today().isoformat()
+    return f"Made by `warpsph study accuracy {path}` at commit {commit} on {devices}, {today}."
 
 
 def add_difference_from_finest(rows: list[dict], key: str) -> None:
@@ -178,7 +206,7 @@ def add_difference_from_finest(rows: list[dict], key: str) -> None:
             r["difference_from_finest"] = relative_rms(front_arrival(*r["_front"]), finest)
 
 
-def write_outputs(study: Study, out: Path, key: str, rows: list[dict]) -> None:
+def write_outputs(study: Study, out: Path, key: str, rows: list[dict], made_by: str = "") -> None:
     out.mkdir(parents=True, exist_ok=True)
     columns = [c for c in rows[0] if not c.startswith("_")]
     with open(out / "study.csv", "w", newline="") as f:
@@ -189,7 +217,9 @@ def write_outputs(study: Study, out: Path, key: str, rows: list[dict]) -> None:
     for r in rows:
         cells = [f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in columns]
         lines.append(f"| {' | '.join(cells)} |")
-    (out / "study.md").write_text(f"# {study.name}\n\n" + "\n".join(lines) + "\n")
+    (out / "study.md").write_text(
+        f"# {study.name}\n\n" + (f"{made_by}\n\n" if made_by else "") + "\n".join(lines) + "\n"
+    )
     plot_error_vs_time(study, out, rows)
     if study.metric == "dam_break_front":
         front = ("T = t √(2g/a)", "Z = x_front / a", (0, 3.5), (1, 4.5))
