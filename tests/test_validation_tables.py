@@ -67,7 +67,7 @@ def test_cpu_dam_break_and_hydrostatic_tables_match_their_study_files():
     rows = readme_rows("| Δx (m) | particles | continuity: L2, L∞, wall time |")
     assert len(rows) == 3
     for _, particles, *cells in rows:
-        for curve, cell in zip(("continuity", "summation", "dfsph"), cells, strict=True):
+        for curve, cell in zip(("continuity", "summation", "dfsph", "diffusion"), cells, strict=True):
             run = runs[(curve, int(particles.replace(",", "")))]
             l2, linf, wall = cell.split(", ")
             assert same_percent(l2, run["error"]) and same_percent(linf, run["pressure_linf"])
