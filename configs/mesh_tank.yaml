@@ -9,7 +9,7 @@ container:
   rotation_deg: [10.0, 0.0, 0.0]
 fluid_blocks:
   - min: [-0.03, 0.012, -0.03]
-    max: [0.03, 0.05, 0.03]
+    max: [0.03, 0.048, 0.03]   # six spacings high
     velocity: [0.5, 0.0, 0.0]
 physics:
   eos: {type: tait, speed_of_sound: 20.0}

@@ -205,30 +205,40 @@ def fluid_amounts(scene: Scene, fluid: Fluid) -> dict[str, float]:
     (their boxes) and emitters (flow rate × window) ask for, and that the particles sampled inside
     the container and the layers each emitter releases in its window hold."""
     from warpsph.core.emitters import EmitterSchedule
+    from warpsph.geometry import lattice_counts
 
     dx, rho0 = scene.particles.spacing, scene.physics.rest_density
     asked = sum(float(np.prod(np.subtract(b.max, b.min))) for b in scene.fluid_blocks)
     asked += sum(e.flow_rate * (e.end_time - e.start_time) for e in scene.emitters)
+    lattice = sum(math.prod(lattice_counts(b.min, b.max, dx)) for b in scene.fluid_blocks)
     particles = len(fluid.positions)
+    cut = lattice - particles  # the blocks' particles in or beyond the container's walls
     for e in scene.emitters:
         schedule = EmitterSchedule.from_emitter(e, dx)
         layers = max(0, math.ceil((schedule.end_time - schedule.next_time) / schedule.interval))
         particles += layers * len(schedule.layer)
     sampled = particles * dx**3
     return {"volume_asked_m3": asked, "volume_sampled_m3": sampled, "mass_asked_kg": rho0 * asked,
-            "mass_sampled_kg": rho0 * sampled}  # fmt: skip
+            "mass_sampled_kg": rho0 * sampled, "volume_cut_by_walls_m3": cut * dx**3}  # fmt: skip
 
 
 def amount_warning(amounts: dict[str, float]) -> str | None:
     """A line when the fluid sampled differs from the fluid asked for by more than 1 %."""
-    asked, sampled = amounts["volume_asked_m3"], amounts["volume_sampled_m3"]
-    if asked > 0.0 and abs(sampled / asked - 1.0) > 0.01:
-        return (
-            f"the particles hold {sampled:.4g} m³ of fluid, {100 * (sampled / asked - 1.0):+.1f} % of the "
-            f"{asked:.4g} m³ the blocks and emitters ask for (a block is filled by whole spacings; parts outside "
-            "the container are left out): make block sizes multiples of particles.spacing"
+    asked, sampled, cut = amounts["volume_asked_m3"], amounts["volume_sampled_m3"], amounts["volume_cut_by_walls_m3"]
+    if asked <= 0.0 or abs(sampled / asked - 1.0) <= 0.01:
+        return None
+    line = (
+        f"the particles hold {sampled:.4g} m³ of fluid, {100 * (sampled / asked - 1.0):+.1f} % of the {asked:.4g} m³ "
+    )
+    if cut > 0.01 * asked:
+        return line + (
+            f"the blocks and emitters ask for: {cut:.4g} m³ of the blocks lies in or beyond the container's walls "
+            "and is left out; fit the blocks inside the container"
         )
-    return None
+    return (
+        line + "the blocks and emitters ask for (a block is filled by whole spacings): make block sizes multiples of "
+        "particles.spacing"
+    )
 
 
 def sample_fluid(scene: Scene, container: ContainerGeometry | None) -> Fluid:
