@@ -10,9 +10,18 @@ Dam break of a water column a × n²a with n² = 2 (front position Z = x/a again
 - ``KOSHIZUKA_OKA_FRONT``: Koshizuka, S. & Oka, Y. (1996), "Moving-particle semi-implicit method for
   fragmentation of incompressible fluid", Nucl. Sci. Eng. 123:421-434, experimental front, column
   L × 2L with L = 0.146 m (as listed in PySPH, pysph/examples/db_exp_data.py).
+
+Impact pressures of a 3-D dam break, H = 300 mm (:func:`lobovsky_pressure`): Lobovský, L.,
+Botia-Vera, E., Castellana, F., Mas-Soler, J. & Souto-Iglesias, A. (2014), "Experimental
+investigation of dynamic pressure loads during dam break", J. Fluids Struct. 48:407-434, sensors 1,
+3 and 4 (``data/lobovsky2014_h300_pressure.csv``, its source and caveats in its header).
 """
 
+from pathlib import Path
+
 import numpy as np
+
+DATA = Path(__file__).parent / "data"
 
 MARTIN_MOYCE_FRONT = np.array(
     [
@@ -71,3 +80,13 @@ KOSHIZUKA_OKA_FRONT = np.array(
 )  # fmt: skip  (T, Z)
 
 FRONTS = {"martin_moyce": MARTIN_MOYCE_FRONT, "koshizuka_oka": KOSHIZUKA_OKA_FRONT}
+
+
+def lobovsky_pressure(sensor: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lobovský et al. 2014's sensor ``sensor`` (1, 3 or 4) at H = 300 mm: T = t √(g/H) and
+    P = p/(ρ g H), as digitised (the curve's points in order)."""
+    rows = np.loadtxt(DATA / "lobovsky2014_h300_pressure.csv", delimiter=",", comments="#", skiprows=10)
+    mine = rows[rows[:, 0] == sensor]
+    if len(mine) == 0:
+        raise ValueError(f"Lobovský 2014 has no curve of sensor {sensor} here (1, 3 or 4)")
+    return mine[:, 2], mine[:, 3]
