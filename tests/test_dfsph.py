@@ -140,6 +140,7 @@ def test_every_gallery_scene_runs_a_few_steps_with_dfsph(config):
     raw = load_scene(config)
     overrides = ["device=cpu", "output.render=null", "physics.solver=dfsph", "physics.density=summation"]
     overrides += [f"fluid_blocks.{k}.hydrostatic=false" for k, b in enumerate(raw.fluid_blocks) if b.hydrostatic]
+    overrides += ["physics.density_diffusion=null"] if raw.physics.density_diffusion else []  # WCSPH's only
     scene = load_scene(config, overrides)
     solver = build_solver(scene)
     solver.advance_to(min(0.02, scene.time.end_time))
