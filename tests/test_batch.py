@@ -91,7 +91,8 @@ def test_ctrl_c_stops_the_batch_cleanly_and_resume_runs_the_rest(tmp_path):
     import sys
     import time
 
-    path = sweep_file(tmp_path, "zip: {physics.viscosity: [0.0, 0.001, 0.002]}\n")
+    # five runs, so that a loaded machine's batch is still running when the first has finished
+    path = sweep_file(tmp_path, "zip: {physics.viscosity: [0.0, 0.001, 0.002, 0.003, 0.004]}\n")
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "warpsph.cli", "batch", str(path), "--out", str(out), "--quiet"]
     # SIGINT back to its default in the child: a shell running the tests in the background ignores it
@@ -104,7 +105,7 @@ def test_ctrl_c_stops_the_batch_cleanly_and_resume_runs_the_rest(tmp_path):
         if any(m["status"] == "completed" for m in manifests) and len(manifests) >= 1:
             if any(m["status"] == "running" for m in manifests) or len(list(out.glob("s/*/"))) >= 2:
                 break
-        time.sleep(0.2)
+        time.sleep(0.05)
     os.killpg(child.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole foreground group
     _, err = child.communicate(timeout=120)
     lines = err.strip().splitlines()
@@ -114,4 +115,4 @@ def test_ctrl_c_stops_the_batch_cleanly_and_resume_runs_the_rest(tmp_path):
     assert "completed" in summary and "interrupted" in summary
     again = run_batch(path, out, resume=True, progress=False)
     assert all(r["status"] == "completed" for r in again)
-    assert 1 <= sum(r.get("skipped") == "resume" for r in again) < 3
+    assert 1 <= sum(r.get("skipped") == "resume" for r in again) < 5

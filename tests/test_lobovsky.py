@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from warpsph.reader import load_scene
-from warpsph.reference import DATA, lobovsky_pressure
+from warpsph.reference import DATA, lobovsky_pressure, lobovsky_rows
 
 ROOT = Path(__file__).parents[1]
 
@@ -17,7 +17,8 @@ def test_the_scene_has_the_papers_column_tank_and_sensors():
     block, tank = scene.fluid_blocks[0], scene.container
     assert np.allclose(np.subtract(block.max, block.min), [0.6, 0.3, 0.15])  # L, H, the tank's width
     assert np.allclose(np.subtract(tank.max, tank.min)[[0, 2]], [1.61, 0.15])
-    rows = np.loadtxt(DATA / "lobovsky2014_h300_pressure.csv", delimiter=",", comments="#", skiprows=10)
+    rows = lobovsky_rows()
+    assert len(rows) == 238 and (DATA / "lobovsky2014_h300_pressure.csv").read_text().startswith("# Lobovsky")
     sensors = {int(s): h / 1000.0 for s, h in rows[:, :2]}
     assert sorted(sensors) == [1, 3, 4]
     probes = {p.name: p for p in scene.probes}

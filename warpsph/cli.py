@@ -7,6 +7,7 @@ with exit code 3; Ctrl-C with one line saying what was interrupted and how to go
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -127,6 +128,23 @@ def parse_frames(text: str) -> slice:
     return slice(int(start) if start else None, int(stop) if stop else None)
 
 
+@contextlib.contextmanager
+def derived_output(run: Path, out: str | None, overwrite: bool, command: str, marker: str, record: dict):
+    """The folder a command that reads a run writes into, locked for it: the run's own (``out``
+    None), or ``out``, a folder of its own, marked by ``marker`` (so that ``--overwrite`` may replace
+    it whole) holding ``record``."""
+    target = run if out is None else resolve(Path(out), None, "--out")
+    if target == run:
+        held = claim(run, "resume", command)
+    else:
+        again = "pass --overwrite to replace it whole, or choose another folder"
+        held = claim(target, "overwrite" if overwrite else "new", f"{command} --out", again)
+    with held:
+        if target != run:
+            atomic_write_json(target / marker, {"run": str(run), **record})
+        yield target
+
+
 def cmd_render(args: argparse.Namespace) -> int:
     """The whole run into its own ``png/`` and ``movie.mp4``; a part of it (``--frames``) or any
     render elsewhere into ``--out``, a folder of its own."""
@@ -150,15 +168,8 @@ def cmd_render(args: argparse.Namespace) -> int:
             f"render --frames: {len(frames)} of {len(loaders)} frames; the run's png/ and movie.mp4 are for the "
             "whole run, so pass --out DIR for a part"
         )
-    target = run if args.out is None else resolve(Path(args.out), None, "--out")
-    if target == run:
-        held = claim(run, "resume", "render")
-    else:
-        again = "pass --overwrite to replace it whole, or choose another folder"
-        held = claim(target, "overwrite" if args.overwrite else "new", "render --out", again)
-    with held:
-        if target != run:  # what marks the folder as a render's, so that --overwrite may replace it
-            atomic_write_json(target / "render.json", {"run": str(run), "frames": [k for k, _ in frames]})
+    record = {"frames": [k for k, _ in frames]}
+    with derived_output(run, args.out, args.overwrite, "render", "render.json", record) as target:
         result = render_frames(target, scene, frames, options, progress=not args.quiet)
     print(f"rendered {result['png']} frames to {target / 'png'}" + (f" and {result['mp4']}" if "mp4" in result else ""))
     return 0
@@ -173,15 +184,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     scene = run_scene_file(run)
     if not scene.probes:
         raise ConfigError(f"plot: {run} has no probes (its scene has no probes: list); add them and run it again")
-    target = run if args.out is None else resolve(Path(args.out), None, "--out")
-    if target == run:
-        held = claim(run, "resume", "plot")
-    else:
-        again = "pass --overwrite to replace it whole, or choose another folder"
-        held = claim(target, "overwrite" if args.overwrite else "new", "plot --out", again)
-    with held:
-        if target != run:  # what marks the folder as plots', so that --overwrite may replace it
-            atomic_write_json(target / "plot.json", {"run": str(run)})
+    with derived_output(run, args.out, args.overwrite, "plot", "plot.json", {}) as target:
         written = plot_probes(run, target if target != run else run / "plots", scene.probes)
     print(f"plotted {len(written)} probes to {written[0].parent}")
     return 0

@@ -215,8 +215,7 @@ def fluid_amounts(scene: Scene, fluid: Fluid) -> dict[str, float]:
     cut = lattice - particles  # the blocks' particles in or beyond the container's walls
     for e in scene.emitters:
         schedule = EmitterSchedule.from_emitter(e, dx)
-        layers = max(0, math.ceil((schedule.end_time - schedule.next_time) / schedule.interval))
-        particles += layers * len(schedule.layer)
+        particles += schedule.layers * len(schedule.layer)
     sampled = particles * dx**3
     return {"volume_asked_m3": asked, "volume_sampled_m3": sampled, "mass_asked_kg": rho0 * asked,
             "mass_sampled_kg": rho0 * sampled, "volume_cut_by_walls_m3": cut * dx**3}  # fmt: skip

@@ -82,10 +82,18 @@ KOSHIZUKA_OKA_FRONT = np.array(
 FRONTS = {"martin_moyce": MARTIN_MOYCE_FRONT, "koshizuka_oka": KOSHIZUKA_OKA_FRONT}
 
 
+def lobovsky_rows() -> np.ndarray:
+    """The digitised curves of Lobovský et al. 2014, H = 300 mm, as rows (sensor, height in mm,
+    T = t √(g/H), P = p/(ρ g H)), its source header and column names left out."""
+    lines = (DATA / "lobovsky2014_h300_pressure.csv").read_text().splitlines()
+    data = [line for line in lines if line and not line.startswith("#")][1:]  # after the column names
+    return np.array([[float(c) for c in line.split(",")] for line in data])
+
+
 def lobovsky_pressure(sensor: int) -> tuple[np.ndarray, np.ndarray]:
     """Lobovský et al. 2014's sensor ``sensor`` (1, 3 or 4) at H = 300 mm: T = t √(g/H) and
     P = p/(ρ g H), as digitised (the curve's points in order)."""
-    rows = np.loadtxt(DATA / "lobovsky2014_h300_pressure.csv", delimiter=",", comments="#", skiprows=10)
+    rows = lobovsky_rows()
     mine = rows[rows[:, 0] == sensor]
     if len(mine) == 0:
         raise ValueError(f"Lobovský 2014 has no curve of sensor {sensor} here (1, 3 or 4)")

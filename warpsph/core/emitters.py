@@ -31,9 +31,14 @@ class EmitterSchedule:
         return cls(layer, emitter.speed * direction, interval, first, emitter.end_time)
 
     @property
+    def layers(self) -> int:
+        """Layers still to leave in the window (at next_time + k interval < end_time)."""
+        return max(0, math.ceil((self.end_time - self.next_time) / self.interval))
+
+    @property
     def reserve(self) -> int:
-        """Particles this emitter can release in its window."""
-        return len(self.layer) * (math.ceil((self.end_time - self.next_time) / self.interval) + 1)
+        """Particles this emitter can release in its window (a layer's more, for round-off)."""
+        return len(self.layer) * (self.layers + 1)
 
     def due(self, t: float) -> bool:
         """Whether a layer is due by time ``t`` (s)."""

@@ -58,11 +58,15 @@ class Schedule:
 
 
 @wp.kernel(enable_backward=False)
-def begin_sampling(clock: wp.array(dtype=wp.float64), kind: wp.array(dtype=int), schedule: Schedule, rows: int):
-    """Which probes are due at the state's time t − Δt; a row of the buffer for them, if any."""
+def begin_sampling(
+    clock: wp.array(dtype=wp.float64), kind: wp.array(dtype=int), schedule: Schedule, rows: int,
+    loads: wp.array(dtype=Load),
+):  # fmt: skip
+    """Which probes are due at the state's time t − Δt; a row of the buffer for them, if any; the
+    targets' loads cleared when a load is due."""
     t = clock[0] - clock[1]
     taken = int(0)
-    loads = int(0)
+    due_loads = int(0)
     for k in range(schedule.hz.shape[0]):
         due = int(0)
         hz = schedule.hz[k]
@@ -78,14 +82,17 @@ def begin_sampling(clock: wp.array(dtype=wp.float64), kind: wp.array(dtype=int),
         schedule.due[k] = due
         taken = taken | due
         if due != 0 and kind[k] == FORCE:
-            loads = 1
+            due_loads = 1
     row = int(-1)
     if taken != 0 and schedule.state[1] < rows:
         row = schedule.state[1]
         schedule.state[1] = row + 1
         schedule.times[row] = t
     schedule.state[0] = row
-    schedule.state[2] = loads * int(row >= 0)
+    schedule.state[2] = due_loads * int(row >= 0)
+    if schedule.state[2] != 0:
+        for target in range(loads.shape[0]):
+            loads[target] = Load()
 
 
 @wp.kernel(enable_backward=False)
@@ -236,7 +243,7 @@ class Probes:
 
     def __init__(self, scene: Scene, terms: Terms, half: bool, wall_target: np.ndarray | None, rows: int, device):
         probes, dx = scene.probes, scene.particles.spacing
-        self.terms, self.half, self.rows = terms, half, rows
+        self.rows = rows
         self.particle_mass = scene.physics.rest_density * dx**3
         g = np.asarray(scene.physics.gravity, dtype=float)
         up = -g / max(float(np.linalg.norm(g)), 1e-30) if np.any(g) else np.array([0.0, 1.0, 0.0])
@@ -296,7 +303,7 @@ class Probes:
     def sample(self, sim) -> None:
         """Launch the substep's sampling (no host synchronisation)."""
         st, n = sim.state, sim.state.count
-        wp.launch(begin_sampling, 1, inputs=(sim.clock, self.kind, self.schedule, self.rows))
+        wp.launch(begin_sampling, 1, inputs=(sim.clock, self.kind, self.schedule, self.rows, self.loads))
         fluid = st.fields()
         wp.launch(
             sample_points, len(self.points),
@@ -305,7 +312,6 @@ class Probes:
             outputs=(self.sums,),
         )  # fmt: skip
         if self.loaded:
-            self.loads.zero_()
             wp.launch(self._loads, n, inputs=(sim.neighbors.view, fluid, sim.wall_fields, sim.params, self.schedule),
                       outputs=(self.wall_force,))  # fmt: skip
             wp.launch(

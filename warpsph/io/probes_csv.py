@@ -1,12 +1,12 @@
 """``probes.csv`` in a run folder: a ``time`` column (s), then one column per probe column (SI
 units), a row per sample; a probe not due in a row leaves its cell empty. Rows are appended whole
-and flushed as each frame is output, so an interrupted run leaves every row before its last frame
-readable; a resumed run first cuts the file back to the rows its checkpoint had seen."""
+and flushed (not fsynced: the simulating thread writes them) as each frame is output, so an
+interrupted run leaves every row before its last frame readable; a resumed run first cuts the file
+back to the rows its checkpoint had seen."""
 
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -46,8 +46,7 @@ class ProbeLog:
             return
         text = "".join(f"{t:.9g}," + ",".join(_cell(float(v)) for v in row) + "\n" for t, row in zip(times, values))
         self._file.write(text)
-        self._file.flush()
-        os.fsync(self._file.fileno())
+        self._file.flush()  # on disk for a reader, or a killed run, at once (no fsync on the solver's thread)
         self.rows += len(times)
 
     def close(self) -> None:
