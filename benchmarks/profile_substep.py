@@ -2,6 +2,7 @@
 launch on the CPU, over a chunk of substeps of the benchmark's cube in a box.
 
     python -m benchmarks.profile_substep --device cuda:0 --side 159
+    python -m benchmarks.profile_substep --device cuda:0 --side 100 --probes pressure force   # bench_probes' probes
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ import time
 
 import warp as wp
 
+from benchmarks.bench_probes import box_scene
 from benchmarks.bench_wcsph import cube_scene
+from warpsph.core.probes import KINDS
 from warpsph.run import build_solver
 
 
@@ -40,10 +43,16 @@ def main() -> None:
     parser.add_argument("--side", type=int, default=100, help="cube edge in particles")
     parser.add_argument("--substeps", type=int, default=64)
     parser.add_argument("--tension", action="store_true")
+    parser.add_argument("--probes", nargs="+", choices=KINDS, help="bench_probes' probes of these types (20 kHz)")
     args = parser.parse_args()
     wp.config.log_level = 30
-    solver = build_solver(cube_scene(args.side, True, args.tension, args.device))
+    if args.probes:
+        solver = build_solver(box_scene(args.side, tuple(args.probes), args.device))
+    else:
+        solver = build_solver(cube_scene(args.side, True, args.tension, args.device))
     solver.graphs = False  # per-kernel timing needs plain launches
+    if solver.probes is not None:
+        solver.probes.stream = None  # and the probes' launches in line, not beside the scheme's
     solver.set_frame_end(1.0e9)  # substeps advance the clock
     solver.run_chunk(args.substeps)
     wp.synchronize_device(solver.device)

@@ -102,6 +102,21 @@ def test_the_load_on_the_walls_is_the_fluids_weight(tank):
     assert np.nanmean(np.abs(table["load_mz"][settled])) < 0.01 * weight * 0.05
 
 
+def test_dfsph_loads_the_walls_with_the_fluids_weight(tmp_path):
+    """The load reads the pressure DFSPH solved for: the tank settled by DFSPH loads its walls with
+    its weight."""
+    probe = "probes=[{name: load, type: force, target: walls, position: [0.05, 0.0, 0.025], rate: 200}]"
+    sets = ["device=cpu", "fluid_blocks.0.hydrostatic=true", "physics.gravity_ramp_time=0.0", probe]
+    dfsph = ["physics.solver=dfsph", "physics.density_diffusion=null", "physics.density=summation"]
+    scene = load_scene(CONFIG, sets + dfsph)
+    manifest = run_scene(scene, tmp_path, progress=False)
+    columns, rows = read_probes(tmp_path)
+    table = dict(zip(columns, rows.T))
+    weight = manifest["particles"] * scene.physics.rest_density * scene.particles.spacing**3 * 9.81
+    settled = table["time"] > 0.8
+    assert abs(-np.mean(table["load_y"][settled]) / weight - 1.0) < 0.01
+
+
 def test_a_region_loads_one_wall_the_floor_the_weight_a_side_wall_half_rho_g_h_squared(tank):
     """The floor (the walls below y = 0) carries the fluid's weight; the wall at x = 0 (above the
     floor) the hydrostatic thrust ρ g H²/2 per metre of its width, towards −x."""

@@ -29,7 +29,7 @@ from warpsph.atomic import atomic_write_bytes
 from warpsph.config import Scene
 from warpsph.errors import ConfigError
 
-VERSION = 1
+VERSION = 2
 FOLDER = "checkpoints"
 DIGEST = 64  # hex characters of the trailing SHA-256
 

@@ -3,14 +3,15 @@ transducer, a wave gauge or a load cell samples an experiment (``scene.probes``)
 
 A substep samples the state it starts from (positions, velocities, and the pressure the scheme
 computed for them; its time t), so a probe reads what the forces of that substep were computed
-from. One launch at the substep's start decides which probes are due (a rate's k/rate s passed,
-or every N substeps) and takes a row of the device buffer for them; once the scheme has the
-state's pressure (:meth:`Probes.sample`: WCSPH after its density pass, DFSPH after its solve) the
-interpolations run over the probes' points, the loads over the fluid's wall neighbours, and a last
-launch writes the row (NaN for probes not due). On a GPU these run on a stream of their own,
-beside the scheme's next passes, which only read what they read, and the substep waits for them
-before it integrates (:meth:`Probes.join`). The driver drains the buffer after each chunk, so it
-holds at most a chunk's substeps.
+from. One launch at the substep's start, a thread a probe, decides which probes are due (a
+rate's k/rate s passed, or every N substeps) and takes the substep's row of the device buffer;
+once the scheme has the state's pressure (:meth:`Probes.sample`: WCSPH after its density pass,
+DFSPH after its solve) the interpolations run over the probes' points, and a last launch before
+the integration writes the row (NaN for probes not due; a row where none was due is dropped).
+On a GPU the interpolations run on a stream of their own, beside the scheme's next passes, which
+only read what they read, and the substep waits for them before it integrates
+(:meth:`Probes.join`). The driver drains the buffer after each chunk, so it holds at most a
+chunk's substeps.
 
 Interpolation at a point x (pressure, velocity, the gauge's colour function): Shepard-normalised
 sums over the fluid within h, f(x) = Σ_j V_j f_j W_j / Σ_j V_j W_j, V_j = m/ρ_j, spiky W at the
@@ -22,13 +23,16 @@ cells, and add their sums
 in fixed point (``POINT_UNITS``), so the sum is the same whatever order the threads finish in.
 Loads: the pressure and friction pair terms of the walls (:func:`warpsph.core.accelerations.wall_term`)
 on each fluid particle of mass ρ0 Δx³, their reactions on the wall particles of each force probe
-(its target's, the container or a gate, inside its region if it names one) and their moments about
-the origin, summed over the fluid in fixed point into ``LOAD_SLOTS`` slots a probe, then moved to
-the probe's point.
+(its target's, the container, a gate or an obstacle, inside its region if it names one) and their
+moments about the origin, summed over the fluid in fixed point into ``LOAD_SLOTS`` slots a load,
+then totalled and moved to the probe's point. The probes that name the same target and region share
+one load. (Adding the loads in WCSPH's accelerations pass, which has the wall pairs at hand, was
+measured slower than this pass beside it: docs/benchmarks.md.)
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -56,8 +60,8 @@ PointSums = wp.types.vector(length=5, dtype=wp.int64)  # the same in POINT_UNITS
 POINT_UNITS = wp.constant(PointValues(2.0**40, 2.0**20, 2.0**32, 2.0**32, 2.0**32))
 POINT_LANES = wp.constant(64)  # threads a point (a span of 3-4 cells a side: 9-16 lines of cells)
 LINE_LANES = wp.constant(4)  # of them share a line, each taking every fourth of its rows
-LoadSum = wp.types.vector(length=6, dtype=wp.int64)  # F (3), Σ x × F (3), in the probes' load units
-LOAD_SLOTS = wp.constant(128)  # a force probe's fixed-point slots: fluid row i adds into slot i mod 128
+LoadSum = wp.types.vector(length=6, dtype=wp.int64)  # F (3), Σ x × F (3), in the loads' units
+LOAD_SLOTS = wp.constant(128)  # a load's fixed-point slots: fluid row i adds into slot i mod 128
 
 
 @wp.struct
@@ -69,40 +73,82 @@ class Schedule:
     next_time: wp.array(dtype=wp.float64)  # s
     ticks: wp.array(dtype=int)  # substeps since the last sample
     due: wp.array(dtype=int)
-    state: wp.array(dtype=int)  # [the row this substep writes or −1, rows taken, a load is due]
+    state: wp.array(dtype=int)  # [the row this substep writes or −1, rows taken]
     times: wp.array(dtype=wp.float64)  # the buffer's times (s)
+    sampled: wp.array(dtype=int)  # the buffer's rows: 1 where a probe was due
+
+
+@wp.struct
+class Loads:
+    """The force probes' loads on the device (:class:`Probes` fills it). A load is a target body and
+    a region of it; the probes that name the same one (a force and moments about several points)
+    share it. Per load l: its probes ``probes[first[l]:first[l + 1]]`` (it is summed when one of
+    them is ``due``), its target and region, its LOAD_SLOTS slots the rows add into and its total;
+    per wall particle its body."""
+
+    first: wp.array(dtype=int)
+    probes: wp.array(dtype=int)
+    due: wp.array(dtype=int)  # per probe
+    target: wp.array(dtype=int)
+    region_min: wp.array(dtype=wp.vec3)  # m
+    region_max: wp.array(dtype=wp.vec3)  # m
+    wall_body: wp.array(dtype=int)
+    particle_mass: float  # kg: ρ0 Δx³
+    units: wp.vec2  # fixed-point units: per N, per N·m
+    slots: wp.array(dtype=LoadSum)
+    totals: wp.array(dtype=LoadSum)
+
+
+@wp.func
+def load_due(loads: Loads, load: int):
+    """Whether one of load's probes is sampled this substep."""
+    due = int(0)
+    for k in range(loads.first[load], loads.first[load + 1]):
+        due = due | loads.due[loads.probes[k]]
+    return due != 0
 
 
 @wp.kernel(enable_backward=False)
-def begin_sampling(clock: wp.array(dtype=wp.float64), kind: wp.array(dtype=int), schedule: Schedule, rows: int):
-    """Which probes are due at the state's time t (the substep's start, before the time step
-    advances the clock), and a row of the buffer for them, if any."""
+def begin_sampling(clock: wp.array(dtype=wp.float64), schedule: Schedule, rows: int, loads: Loads):
+    """Whether probe k is due at the state's time t (the substep's start, before the time step
+    advances the clock); thread 0 takes the substep's row of the buffer (−1 when it is full) and
+    clears the loads' totals."""
+    k = wp.tid()
     t = clock[0]
-    taken = int(0)
-    due_loads = int(0)
-    for k in range(schedule.hz.shape[0]):
-        due = int(0)
-        hz = schedule.hz[k]
-        if hz > wp.float64(0.0):
-            if t >= schedule.next_time[k]:
-                due = 1
-                schedule.next_time[k] = (wp.floor(t * hz) + wp.float64(1.0)) / hz
-        else:
-            schedule.ticks[k] = schedule.ticks[k] + 1
-            if schedule.ticks[k] >= schedule.every[k]:
-                due = 1
-                schedule.ticks[k] = 0
-        schedule.due[k] = due
-        taken = taken | due
-        if due != 0 and kind[k] == FORCE:
-            due_loads = 1
-    row = int(-1)
-    if taken != 0 and schedule.state[1] < rows:
-        row = schedule.state[1]
-        schedule.state[1] = row + 1
-        schedule.times[row] = t
-    schedule.state[0] = row
-    schedule.state[2] = due_loads * int(row >= 0)
+    due = int(0)
+    hz = schedule.hz[k]
+    if hz > wp.float64(0.0):
+        if t >= schedule.next_time[k]:
+            due = 1
+            schedule.next_time[k] = (wp.floor(t * hz) + wp.float64(1.0)) / hz
+    else:
+        ticks = schedule.ticks[k] + 1
+        if ticks >= schedule.every[k]:
+            due = 1
+            ticks = 0
+        schedule.ticks[k] = ticks
+    schedule.due[k] = due
+    if k == 0:
+        row = int(-1)
+        if schedule.state[1] < rows:
+            row = schedule.state[1]
+            schedule.state[1] = row + 1
+            schedule.times[row] = t
+            schedule.sampled[row] = 0
+        schedule.state[0] = row
+        for load in range(loads.totals.shape[0]):
+            loads.totals[load] = LoadSum()
+
+
+@wp.kernel(enable_backward=False)
+def total_loads(loads: Loads):
+    """Each load due: its slots added into its total (integers: in any order), and cleared."""
+    t = wp.tid()
+    load = t // LOAD_SLOTS
+    if load_due(loads, load):
+        part = loads.slots[t]
+        loads.slots[t] = LoadSum()
+        wp.atomic_add(loads.totals, load, part)
 
 
 @wp.kernel(enable_backward=False)
@@ -176,59 +222,46 @@ def gauge_crossings(
         wp.atomic_min(crossing, k, q - first_point[k])
 
 
+@functools.cache
 def load_kernel(terms: Terms, half: bool) -> wp.Kernel:
-    """Each fluid row's reactions −m a_ib on its wall neighbours b, when a load is due: for each force
-    probe due, summed over the b of its target inside its region, with their moments x_b × F about
-    the origin, and added in fixed point (``units``: per N, per N·m) to the probe's slot i mod
-    ``LOAD_SLOTS``."""
+    """Fluid row i's reactions −m a_ib on its wall neighbours b (the pressure and friction terms of
+    :func:`~warpsph.core.accelerations.wall_term`), for each load due, summed over the b of its
+    target inside its region, with their moments x_b × F about the origin, added in fixed point to
+    the load's slot i mod ``LOAD_SLOTS`` (integer sums: the same bits in any order)."""
     gather = fluid_gather("v", "density", "pressure")
     wall_point = wall_gather(*wall_reads(terms, True))
     pair = wall_term(terms, True, half)
 
     @wp.kernel(enable_backward=False, module="unique")
-    def wall_loads(
-        nbrs: Neighbors,
-        fluid: FluidFields,
-        walls: WallFields,
-        params: SphParams,
-        schedule: Schedule,
-        kind: wp.array(dtype=int),
-        target: wp.array(dtype=int),
-        region_min: wp.array(dtype=wp.vec3),
-        region_max: wp.array(dtype=wp.vec3),
-        wall_target: wp.array(dtype=int),
-        particle_mass: float,
-        units: wp.vec2,
-        slots: wp.array(dtype=LoadSum),
-    ):
+    def wall_loads(nbrs: Neighbors, fluid: FluidFields, walls: WallFields, params: SphParams, loads: Loads):
         i = wp.tid()
         m = wall_count(nbrs, i)
-        if schedule.state[2] == 0 or m == 0:
+        if m == 0:
             return
         own = wp.static(gather)(fluid, i)
         h = params.support_radius
-        for k in range(kind.shape[0]):
-            if kind[k] == FORCE and schedule.due[k] != 0:
+        for load in range(loads.target.shape[0]):
+            if load_due(loads, load):
                 f = wp.vec3(0.0)
                 moment = wp.vec3(0.0)
+                lo, hi = loads.region_min[load], loads.region_max[load]
                 for s in range(m):
                     b = wall_neighbor(nbrs, i, s)
-                    if wall_target[b] == target[k]:
+                    if loads.wall_body[b] == loads.target[load]:
                         wall = wp.static(wall_point)(walls, b)
                         x = wall.x
                         d = separation(nbrs, own.x, x)
-                        inside = wp.min(x - region_min[k]) >= 0.0 and wp.min(region_max[k] - x) >= 0.0
-                        if inside and wp.dot(d, d) < h * h:
+                        if wp.min(x - lo) >= 0.0 and wp.min(hi - x) >= 0.0 and wp.dot(d, d) < h * h:
                             a, _ = wp.static(pair)(d, own, wall, params)
-                            fb = -particle_mass * a
+                            fb = -loads.particle_mass * a
                             f += fb
                             moment += wp.cross(x, fb)
                 if wp.dot(f, f) > 0.0:
                     fixed = LoadSum()
                     for c in range(3):
-                        fixed[c] = wp.int64(f[c] * units[0])
-                        fixed[3 + c] = wp.int64(moment[c] * units[1])
-                    wp.atomic_add(slots, k * LOAD_SLOTS + i % LOAD_SLOTS, fixed)
+                        fixed[c] = wp.int64(f[c] * loads.units[0])
+                        fixed[3 + c] = wp.int64(moment[c] * loads.units[1])
+                    wp.atomic_add(loads.slots, load * LOAD_SLOTS + i % LOAD_SLOTS, fixed)
 
     return wall_loads
 
@@ -245,13 +278,13 @@ def finish_sampling(
     step: wp.array(dtype=float),
     sums: wp.array(dtype=PointSums),
     crossing: wp.array(dtype=int),
-    slots: wp.array(dtype=LoadSum),
-    units: wp.vec2,
+    load_of: wp.array(dtype=int),
+    loads: Loads,
     columns: int,
     values: wp.array(dtype=float),
 ):
-    """Probe k's columns of the row: its value, or NaN where it was not due; a force probe's slots
-    summed (in order) and cleared for its next sample."""
+    """Probe k's columns of the row: its value, or NaN where it was not due; a force probe's from
+    its load's total (:func:`total_loads`), moved to its point."""
     k = wp.tid()
     row = schedule.state[0]
     if row < 0:
@@ -262,6 +295,7 @@ def finish_sampling(
         values[c + a] = wp.nan
     if schedule.due[k] == 0:
         return
+    schedule.sampled[row] = 1  # (every probe due writes the same)
     p0 = first_point[k]
     weight = float(0.0)
     if kk != FORCE:  # a load has no point
@@ -285,13 +319,8 @@ def finish_sampling(
             height = float(n - 1) * step[k]
         values[c] = height
     else:
-        total = LoadSum()
-        for slot in range(0, LOAD_SLOTS, 4):  # four slots a turn, read before any is added (integers: any order)
-            base = k * LOAD_SLOTS + slot
-            s0, s1, s2, s3 = slots[base], slots[base + 1], slots[base + 2], slots[base + 3]
-            total += (s0 + s1) + (s2 + s3)
-            for b in range(4):
-                slots[base + b] = LoadSum()
+        total = loads.totals[load_of[k]]
+        units = loads.units
         f = wp.vec3(float(total[0]), float(total[1]), float(total[2])) / units[0]
         m = wp.vec3(float(total[3]), float(total[4]), float(total[5])) / units[1] - wp.cross(origin[k], f)
         for a in range(3):
@@ -347,37 +376,59 @@ class Probes:
             self.step = wp.array(step, dtype=float)
             self.origin = wp.array(np.array([p.position for p in probes], dtype=float), dtype=wp.vec3)
             self.face = wp.array([getattr(p, "radius", 0.0) for p in probes], dtype=float)
-            self.target = wp.array(targets, dtype=int)
-            far = np.full(3, 1.0e30)
-            boxes = [(p.region.min, p.region.max) if getattr(p, "region", None) else (-far, far) for p in probes]
-            self.region_min = wp.array(np.array([b[0] for b in boxes], dtype=float).reshape(-1, 3), dtype=wp.vec3)
-            self.region_max = wp.array(np.array([b[1] for b in boxes], dtype=float).reshape(-1, 3), dtype=wp.vec3)
             self.points = wp.array(np.array(points, dtype=float).reshape(-1, 3), dtype=wp.vec3)
             self.probe_of = wp.array(probe_of, dtype=int)
             self.sums = wp.zeros(max(1, len(points)), dtype=PointSums)
             self.counts = wp.array(count, dtype=int)  # a gauge's crossing, before one is found
             self.crossing = wp.zeros(len(probes), dtype=int)
-            # a probe's load slots (a force probe's only used), cleared by the sample that reads them
-            self.slots = wp.zeros(max(1, len(probes)) * LOAD_SLOTS, dtype=LoadSum)
-            self.wall_target = wp.array(wall_target, dtype=int) if wall_target is not None else None
             self.schedule = Schedule()
             self.schedule.hz = wp.array([p.hz for p in probes], dtype=wp.float64)
             self.schedule.every = wp.array([p.every_substeps or 0 for p in probes], dtype=int)
             self.schedule.next_time = wp.zeros(len(probes), dtype=wp.float64)
             self.schedule.ticks = wp.zeros(len(probes), dtype=int)
             self.schedule.due = wp.zeros(len(probes), dtype=int)
-            self.schedule.state = wp.zeros(3, dtype=int)
+            self.schedule.state = wp.zeros(2, dtype=int)
             self.schedule.times = wp.zeros(rows, dtype=wp.float64)
+            self.schedule.sampled = wp.zeros(rows, dtype=int)
             self.values = wp.zeros(rows * len(self.names), dtype=float)
+            self.loads, load_of = self._loads(probes, targets, walls)
+            self.load_of = wp.array(load_of, dtype=int)
         self.loaded = any(p.type == "force" for p in probes)
         self.gauged = any(p.type == "elevation" for p in probes)
-        # load units: 2²⁴ to a fluid particle's weight (N), and that over the walls' reach (N·m)
-        force_unit = 2.0**24 / (self.particle_mass * 9.81)
-        reach = max(1.0, float(np.abs(walls.x.numpy()).max())) if self.loaded else 1.0
-        self.units = wp.vec2(force_unit, force_unit / reach)
-        self._loads = load_kernel(terms, half) if self.loaded else None
+        self._load_pass = load_kernel(terms, half) if self.loaded else None
         self.device = wp.get_device(device)
         self.stream = wp.Stream(self.device) if self.device.is_cuda else None
+
+    def _loads(self, probes, targets: list[int], walls) -> tuple[Loads, list[int]]:
+        """The force probes' :class:`~warpsph.core.accelerations.Loads` (of no load where there are
+        none), and each probe's load (0 for the others)."""
+        far = np.full(3, 1.0e30)
+        keys: dict[tuple, list[int]] = {}  # (target, region): its probes
+        load_of = []
+        for k, p in enumerate(probes):
+            if p.type == "force":
+                box = (tuple(p.region.min), tuple(p.region.max)) if p.region else (tuple(-far), tuple(far))
+                key = (targets[k], box)
+                load_of.append(list(keys).index(key) if key in keys else len(keys))
+                keys.setdefault(key, []).append(k)
+            else:
+                load_of.append(0)
+        loads = Loads()
+        loads.first = wp.array(np.cumsum([0] + [len(ks) for ks in keys.values()]), dtype=int)
+        loads.probes = wp.array([k for ks in keys.values() for k in ks], dtype=int)
+        loads.due = self.schedule.due
+        loads.target = wp.array([key[0] for key in keys], dtype=int)
+        loads.region_min = wp.array(np.array([key[1][0] for key in keys], dtype=float).reshape(-1, 3), dtype=wp.vec3)
+        loads.region_max = wp.array(np.array([key[1][1] for key in keys], dtype=float).reshape(-1, 3), dtype=wp.vec3)
+        loads.wall_body = wp.array(walls.target, dtype=int) if keys else wp.zeros(1, dtype=int)
+        loads.particle_mass = self.particle_mass
+        # units: 2²⁴ to a fluid particle's weight (N), and that over the walls' reach (N·m)
+        force_unit = 2.0**24 / (self.particle_mass * 9.81)
+        reach = max(1.0, float(np.abs(walls.x.numpy()).max())) if keys else 1.0
+        loads.units = wp.vec2(force_unit, force_unit / reach)
+        loads.slots = wp.zeros(len(keys) * LOAD_SLOTS, dtype=LoadSum)  # cleared by the sample that totals them
+        loads.totals = wp.zeros(len(keys), dtype=LoadSum)
+        return loads, load_of
 
     @property
     def device_arrays(self) -> tuple[wp.array, ...]:
@@ -387,7 +438,7 @@ class Probes:
 
     def schedule_substep(self, sim) -> None:
         """Decide at the substep's start which probes are due (no host synchronisation)."""
-        wp.launch(begin_sampling, 1, inputs=(sim.clock, self.kind, self.schedule, self.rows))
+        wp.launch(begin_sampling, len(self.kind), inputs=(sim.clock, self.schedule, self.rows, self.loads))
 
     def sample(self, sim) -> None:
         """Launch the substep's sampling once the state's pressure is known: on a GPU on the probes'
@@ -400,9 +451,18 @@ class Probes:
             self._launch_sampling(sim)
 
     def join(self) -> None:
-        """Make the current stream wait for the substep's sampling (before the state moves on)."""
+        """Make the current stream wait for the substep's sampling, then write its row (after the
+        accelerations pass, which may add the loads; before the state moves on)."""
         if self.stream is not None:
             wp.get_stream(self.device).wait_stream(self.stream)
+        if self.loaded:
+            wp.launch(total_loads, self.loads.slots.shape[0], inputs=(self.loads,))
+        wp.launch(
+            finish_sampling, len(self.kind),
+            inputs=(self.schedule, self.kind, self.column, self.width, self.first_point, self.point_count, self.origin,
+                    self.step, self.sums, self.crossing, self.load_of, self.loads, len(self.names)),
+            outputs=(self.values,),
+        )  # fmt: skip
 
     def _launch_sampling(self, sim) -> None:
         st, n = sim.state, sim.state.count
@@ -419,29 +479,17 @@ class Probes:
             wp.copy(self.crossing, self.counts)
             wp.launch(gauge_crossings, len(self.points), inputs=(self.schedule, self.probe_of, self.kind,
                       self.first_point, self.sums), outputs=(self.crossing,))  # fmt: skip
-        if self.loaded:
-            wp.launch(
-                self._loads, n,
-                inputs=(sim.neighbors.view, fluid, sim.wall_fields, sim.params, self.schedule, self.kind, self.target,
-                        self.region_min, self.region_max, self.wall_target, self.particle_mass, self.units),
-                outputs=(self.slots,),
-            )  # fmt: skip
-        wp.launch(
-            finish_sampling, len(self.kind),
-            inputs=(self.schedule, self.kind, self.column, self.width, self.first_point, self.point_count, self.origin,
-                    self.step, self.sums, self.crossing, self.slots, self.units, len(self.names)),
-            outputs=(self.values,),
-        )  # fmt: skip
+        if self._load_pass is not None:
+            wp.launch(self._load_pass, n, inputs=(sim.neighbors.view, fluid, sim.wall_fields, sim.params, self.loads))
 
     def drain(self) -> tuple[np.ndarray, np.ndarray]:
         """The rows sampled since the last drain, as (times (k,), values (k, columns)), and the
         buffer emptied (a host read)."""
         state = self.schedule.state.numpy()
         k = int(state[1])
-        if k == 0:
-            return np.zeros(0), np.zeros((0, len(self.names)))
-        times = self.schedule.times.numpy()[:k].copy()
-        values = self.values.numpy()[: k * len(self.names)].reshape(k, len(self.names)).copy()
+        sampled = self.schedule.sampled.numpy()[:k] != 0
+        times = self.schedule.times.numpy()[:k][sampled]
+        values = self.values.numpy()[: k * len(self.names)].reshape(k, len(self.names))[sampled]
         state[1] = 0
         self.schedule.state.assign(state)
         return times, values
