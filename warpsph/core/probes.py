@@ -27,7 +27,7 @@ on each fluid particle of mass ρ0 Δx³, their reactions on the wall particles 
 moments about the origin, summed over the fluid in fixed point into ``LOAD_SLOTS`` slots a load,
 then totalled and moved to the probe's point. The probes that name the same target and region share
 one load. (Adding the loads in WCSPH's accelerations pass, which has the wall pairs at hand, was
-measured slower than this pass beside it: docs/benchmarks.md.)
+measured no faster than this pass beside it: docs/benchmarks.md.)
 """
 
 from __future__ import annotations
@@ -400,8 +400,8 @@ class Probes:
         self.stream = wp.Stream(self.device) if self.device.is_cuda else None
 
     def _loads(self, probes, targets: list[int], walls) -> tuple[Loads, list[int]]:
-        """The force probes' :class:`~warpsph.core.accelerations.Loads` (of no load where there are
-        none), and each probe's load (0 for the others)."""
+        """The force probes' :class:`Loads` (of no load where there are none), and each probe's load
+        (0 for the others)."""
         far = np.full(3, 1.0e30)
         keys: dict[tuple, list[int]] = {}  # (target, region): its probes
         load_of = []
@@ -451,8 +451,8 @@ class Probes:
             self._launch_sampling(sim)
 
     def join(self) -> None:
-        """Make the current stream wait for the substep's sampling, then write its row (after the
-        accelerations pass, which may add the loads; before the state moves on)."""
+        """Make the current stream wait for the substep's sampling, then total its loads and write
+        its row (before the state moves on)."""
         if self.stream is not None:
             wp.get_stream(self.device).wait_stream(self.stream)
         if self.loaded:
