@@ -300,6 +300,8 @@ class Simulation:
                         return substeps - left + self._run(left, steady)
                     wp.capture_launch(graph)
                     left -= size
+            if self.probes is not None:  # the rows the substeps sampled
+                self.probes.finish_rows()
         self.steps += substeps
         return substeps
 

@@ -3,31 +3,31 @@ transducer, a wave gauge or a load cell samples an experiment (``scene.probes``)
 
 A substep samples the state it starts from (positions, velocities, and the pressure the scheme
 computed for them; its time t), so a probe reads what the forces of that substep were computed
-from. One launch at the substep's start, a thread a probe, decides which probes are due (a
-rate's k/rate s passed, or every N substeps) and takes the substep's row of the device buffer;
-once the scheme has the state's pressure (:meth:`Probes.sample`: WCSPH after its density pass,
-DFSPH after its solve) the interpolations run over the probes' points, and a last launch before
-the integration writes the row (NaN for probes not due; a row where none was due is dropped).
-On a GPU the interpolations run on a stream of their own, beside the scheme's next passes, which
-only read what they read, and the substep waits for them before it integrates
-(:meth:`Probes.join`). The driver drains the buffer after each chunk, so it holds at most a
-chunk's substeps.
+from, in two launches whatever the probes: at its start, a thread a probe, which probes are due
+(a rate's k/rate s passed, or every N substeps) and the substep's row of the device buffer; once
+the scheme has the state's pressure (:meth:`Probes.sample`: WCSPH after its density pass, DFSPH
+after its solve), the sums over the points and the loads' fluid rows into that row's sums. On a
+GPU the sums run on a stream of their own, beside the scheme's next passes, which only read what
+they read, and the substep waits for them before it integrates (:meth:`Probes.join`). The rows
+are written from their sums once a chunk (:meth:`Probes.finish_rows`: the gauges' crossings and
+the loads' totals, then the values, NaN for probes not due; a row where none was due is dropped),
+and the driver drains the buffer after it, so it holds at most a chunk's substeps.
 
 Interpolation at a point x (pressure, velocity, the gauge's colour function): Shepard-normalised
 sums over the fluid within h, f(x) = Σ_j V_j f_j W_j / Σ_j V_j W_j, V_j = m/ρ_j, spiky W at the
 distance from x (less a transducer face's radius); the colour c(x) = Σ_j V_j W_j is 1 inside the
 fluid and ½ about its surface. The cells walked are those of the last list build, which particles
 have left by less than half the lists' skin, so the walk's radius is h (1 + skin) plus the face's.
-``POINT_LANES`` threads share a point, each walking every ``LINE_LANES``-th row of some of its lines of
-cells, and add their sums
-in fixed point (``POINT_UNITS``), so the sum is the same whatever order the threads finish in.
+``POINT_LANES`` threads share a point, each walking every ``LINE_LANES``-th row of some of its lines
+of cells, and add their sums in fixed point (``POINT_UNITS``), so the sum is the same whatever
+order the threads finish in.
 Loads: the pressure and friction pair terms of the walls (:func:`warpsph.core.accelerations.wall_term`)
 on each fluid particle of mass ρ0 Δx³, their reactions on the wall particles of each force probe
 (its target's, the container, a gate or an obstacle, inside its region if it names one) and their
 moments about the origin, summed over the fluid in fixed point into ``LOAD_SLOTS`` slots a load,
-then totalled and moved to the probe's point. The probes that name the same target and region share
-one load. (Adding the loads in WCSPH's accelerations pass, which has the wall pairs at hand, was
-measured no faster than this pass beside it: docs/benchmarks.md.)
+then totalled and moved to the probe's point. The probes that name the same target and region
+share one load. (Adding the loads in WCSPH's accelerations pass, which has the wall pairs at
+hand, was measured no faster than this pass beside it: docs/benchmarks.md.)
 """
 
 from __future__ import annotations
@@ -42,7 +42,13 @@ from warpsph.config import Scene
 from warpsph.core.accelerations import wall_reads, wall_term
 from warpsph.core.boundaries import body_index
 from warpsph.core.cells import Cells, line_rows, span, wrapped
-from warpsph.core.neighbors import SKIN, Neighbors, separation, wall_count, wall_neighbor
+from warpsph.core.neighbors import (
+    SKIN,
+    Neighbors,
+    separation,
+    wall_count,
+    wall_neighbor,
+)
 from warpsph.core.pairs import FluidFields, WallFields, fluid_gather, wall_gather
 from warpsph.core.terms import SphParams, Terms
 from warpsph.errors import ConfigError
@@ -58,7 +64,7 @@ PointValues = wp.types.vector(length=5, dtype=float)  # Σ V W, Σ V W p (Pa), �
 PointSums = wp.types.vector(length=5, dtype=wp.int64)  # the same in POINT_UNITS
 # a point sum's units: 2⁻⁴⁰ of Σ V W (≈ 1 in the fluid), 2⁻²⁰ Pa, 2⁻³² m/s (int64 holds 2⁶³)
 POINT_UNITS = wp.constant(PointValues(2.0**40, 2.0**20, 2.0**32, 2.0**32, 2.0**32))
-POINT_LANES = wp.constant(64)  # threads a point (a span of 3-4 cells a side: 9-16 lines of cells)
+POINT_LANES = wp.constant(16)  # threads a point (a span of 3-4 cells a side: 9-16 lines of cells, 4 lanes a line)
 LINE_LANES = wp.constant(4)  # of them share a line, each taking every fourth of its rows
 LoadSum = wp.types.vector(length=6, dtype=wp.int64)  # F (3), Σ x × F (3), in the loads' units
 LOAD_SLOTS = wp.constant(128)  # a load's fixed-point slots: fluid row i adds into slot i mod 128
@@ -66,16 +72,17 @@ LOAD_SLOTS = wp.constant(128)  # a load's fixed-point slots: fluid row i adds in
 
 @wp.struct
 class Schedule:
-    """The probes' clocks and the row they write (device arrays, one entry a probe unless said)."""
+    """The probes' clocks and the rows they write (device arrays, one entry a probe unless said)."""
 
     hz: wp.array(dtype=wp.float64)  # samples a simulated second; 0: every ``every`` substeps
     every: wp.array(dtype=int)
     next_time: wp.array(dtype=wp.float64)  # s
     ticks: wp.array(dtype=int)  # substeps since the last sample
-    due: wp.array(dtype=int)
+    due: wp.array(dtype=int)  # this substep
     state: wp.array(dtype=int)  # [the row this substep writes or −1, rows taken]
-    times: wp.array(dtype=wp.float64)  # the buffer's times (s)
-    sampled: wp.array(dtype=int)  # the buffer's rows: 1 where a probe was due
+    times: wp.array(dtype=wp.float64)  # the buffer's times (s), a row
+    sampled: wp.array(dtype=int)  # a row: 1 where a probe was due
+    due_rows: wp.array(dtype=int)  # a row and a probe: ``due`` when the row was taken
 
 
 @wp.struct
@@ -83,12 +90,11 @@ class Loads:
     """The force probes' loads on the device (:class:`Probes` fills it). A load is a target body and
     a region of it; the probes that name the same one (a force and moments about several points)
     share it. Per load l: its probes ``probes[first[l]:first[l + 1]]`` (it is summed when one of
-    them is ``due``), its target and region, its LOAD_SLOTS slots the rows add into and its total;
-    per wall particle its body."""
+    them is due), its target and region; a row and a load: its LOAD_SLOTS slots the fluid rows add
+    into, and its total; per wall particle its body."""
 
     first: wp.array(dtype=int)
     probes: wp.array(dtype=int)
-    due: wp.array(dtype=int)  # per probe
     target: wp.array(dtype=int)
     region_min: wp.array(dtype=wp.vec3)  # m
     region_max: wp.array(dtype=wp.vec3)  # m
@@ -100,19 +106,19 @@ class Loads:
 
 
 @wp.func
-def load_due(loads: Loads, load: int):
-    """Whether one of load's probes is sampled this substep."""
-    due = int(0)
+def load_due(loads: Loads, due: wp.array(dtype=int), first: int, load: int):
+    """Whether one of load's probes k is due (``due[first + k]``)."""
+    any_due = int(0)
     for k in range(loads.first[load], loads.first[load + 1]):
-        due = due | loads.due[loads.probes[k]]
-    return due != 0
+        any_due = any_due | due[first + loads.probes[k]]
+    return any_due != 0
 
 
 @wp.kernel(enable_backward=False)
 def begin_sampling(clock: wp.array(dtype=wp.float64), schedule: Schedule, rows: int, loads: Loads):
     """Whether probe k is due at the state's time t (the substep's start, before the time step
     advances the clock); thread 0 takes the substep's row of the buffer (−1 when it is full) and
-    clears the loads' totals."""
+    clears its loads' totals."""
     k = wp.tid()
     t = clock[0]
     due = int(0)
@@ -135,24 +141,16 @@ def begin_sampling(clock: wp.array(dtype=wp.float64), schedule: Schedule, rows: 
             schedule.state[1] = row + 1
             schedule.times[row] = t
             schedule.sampled[row] = 0
+            n_loads = loads.target.shape[0]
+            for load in range(n_loads):
+                loads.totals[row * n_loads + load] = LoadSum()
         schedule.state[0] = row
-        for load in range(loads.totals.shape[0]):
-            loads.totals[load] = LoadSum()
 
 
-@wp.kernel(enable_backward=False)
-def total_loads(loads: Loads):
-    """Each load due: its slots added into its total (integers: in any order), and cleared."""
-    t = wp.tid()
-    load = t // LOAD_SLOTS
-    if load_due(loads, load):
-        part = loads.slots[t]
-        loads.slots[t] = LoadSum()
-        wp.atomic_add(loads.totals, load, part)
-
-
-@wp.kernel(enable_backward=False)
-def sample_points(
+@wp.func
+def add_point_sums(
+    t: int,
+    row: int,
     cells: Cells,
     nbrs: Neighbors,
     fluid: FluidFields,
@@ -163,17 +161,16 @@ def sample_points(
     face: wp.array(dtype=float),
     sums: wp.array(dtype=PointSums),
 ):
-    """Σ V W, Σ V W p and Σ V W v at each point of a probe due (the walk of the last build's cells),
-    ``POINT_LANES`` threads a point: lane l walks the point's lines of cells l // ``LINE_LANES``, then
-    that plus POINT_LANES / LINE_LANES, …, taking every LINE_LANES-th row of each from row l mod
-    LINE_LANES, and adds its part to ``sums`` (zeroed before) in ``POINT_UNITS``."""
-    t = wp.tid()
+    """Thread t's part of Σ V W, Σ V W p and Σ V W v at a point of a probe due (the walk of the last
+    build's cells), ``POINT_LANES`` threads a point: lane l walks the point's lines of cells
+    l // ``LINE_LANES``, then that plus POINT_LANES / LINE_LANES, …, taking every LINE_LANES-th row of
+    each from row l mod LINE_LANES, and adds its part to the row's ``sums`` in ``POINT_UNITS``."""
     q = t // POINT_LANES
     lane = t - q * POINT_LANES
     line_lane = lane // LINE_LANES
     row_lane = lane - line_lane * LINE_LANES
     k = probe_of[q]
-    if schedule.state[0] < 0 or schedule.due[k] == 0:
+    if schedule.due[k] == 0:
         return
     x = points[q]
     h = params.support_radius
@@ -197,51 +194,33 @@ def sample_points(
         fixed = PointSums()
         for c in range(5):
             fixed[c] = wp.int64(total[c] * POINT_UNITS[c])
-        wp.atomic_add(sums, q, fixed)
-
-
-@wp.func
-def point_value(sums: wp.array(dtype=PointSums), q: int, c: int):
-    """Component c of point q's sums, back from fixed point."""
-    return float(sums[q][c]) / POINT_UNITS[c]
-
-
-@wp.kernel(enable_backward=False)
-def gauge_crossings(
-    schedule: Schedule, probe_of: wp.array(dtype=int), kind: wp.array(dtype=int), first_point: wp.array(dtype=int),
-    sums: wp.array(dtype=PointSums), crossing: wp.array(dtype=int),
-):  # fmt: skip
-    """Each gauge's first point from its foot up where the colour falls below ½ (``crossing``, set
-    to the gauge's point count before): the point q whose colour is below ½ with its lower
-    neighbour's at or above it, the lowest such q kept (an integer minimum, in any order)."""
-    q = wp.tid()
-    k = probe_of[q]
-    if schedule.state[0] < 0 or schedule.due[k] == 0 or kind[k] != ELEVATION or q == first_point[k]:
-        return
-    if point_value(sums, q, 0) < 0.5 and point_value(sums, q - 1, 0) >= 0.5:
-        wp.atomic_min(crossing, k, q - first_point[k])
+        wp.atomic_add(sums, row * points.shape[0] + q, fixed)
 
 
 @functools.cache
-def load_kernel(terms: Terms, half: bool) -> wp.Kernel:
+def row_loads(terms: Terms, half: bool) -> wp.Function:
     """Fluid row i's reactions −m a_ib on its wall neighbours b (the pressure and friction terms of
     :func:`~warpsph.core.accelerations.wall_term`), for each load due, summed over the b of its
     target inside its region, with their moments x_b × F about the origin, added in fixed point to
-    the load's slot i mod ``LOAD_SLOTS`` (integer sums: the same bits in any order)."""
+    the load's slot i mod ``LOAD_SLOTS`` of the buffer's row (integer sums: the same bits in any
+    order)."""
     gather = fluid_gather("v", "density", "pressure")
     wall_point = wall_gather(*wall_reads(terms, True))
     pair = wall_term(terms, True, half)
 
-    @wp.kernel(enable_backward=False, module="unique")
-    def wall_loads(nbrs: Neighbors, fluid: FluidFields, walls: WallFields, params: SphParams, loads: Loads):
-        i = wp.tid()
+    @wp.func
+    def add_row_loads(
+        i: int, row: int, nbrs: Neighbors, fluid: FluidFields, walls: WallFields, params: SphParams,
+        schedule: Schedule, loads: Loads,
+    ):  # fmt: skip
         m = wall_count(nbrs, i)
         if m == 0:
             return
         own = wp.static(gather)(fluid, i)
         h = params.support_radius
-        for load in range(loads.target.shape[0]):
-            if load_due(loads, load):
+        n_loads = loads.target.shape[0]
+        for load in range(n_loads):
+            if load_due(loads, schedule.due, 0, load):
                 f = wp.vec3(0.0)
                 moment = wp.vec3(0.0)
                 lo, hi = loads.region_min[load], loads.region_max[load]
@@ -261,9 +240,94 @@ def load_kernel(terms: Terms, half: bool) -> wp.Kernel:
                     for c in range(3):
                         fixed[c] = wp.int64(f[c] * loads.units[0])
                         fixed[3 + c] = wp.int64(moment[c] * loads.units[1])
-                    wp.atomic_add(loads.slots, load * LOAD_SLOTS + i % LOAD_SLOTS, fixed)
+                    wp.atomic_add(loads.slots, (row * n_loads + load) * LOAD_SLOTS + i % LOAD_SLOTS, fixed)
 
-    return wall_loads
+    return add_row_loads
+
+
+@functools.cache
+def sampling_kernel(terms: Terms, half: bool, with_points: bool, with_loads: bool) -> wp.Kernel:
+    """A substep's one launch of the probes' sums into its row: the first ``point_threads`` threads
+    walk the points (:func:`add_point_sums`), the rest are the fluid rows of the loads
+    (:func:`row_loads`); the first threads also keep which probes were due in the row. The parts
+    a scene's probes need, only."""
+    add_loads = row_loads(terms, half) if with_loads else None
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def sample_state(
+        cells: Cells,
+        nbrs: Neighbors,
+        fluid: FluidFields,
+        walls: WallFields,
+        params: SphParams,
+        schedule: Schedule,
+        probe_of: wp.array(dtype=int),
+        points: wp.array(dtype=wp.vec3),
+        face: wp.array(dtype=float),
+        sums: wp.array(dtype=PointSums),
+        loads: Loads,
+        point_threads: int,
+        fluid_rows: int,
+    ):
+        t = wp.tid()
+        row = schedule.state[0]
+        if row < 0:
+            return
+        probes = schedule.due.shape[0]
+        if t < probes:
+            schedule.due_rows[row * probes + t] = schedule.due[t]
+        if wp.static(with_points):
+            if t < point_threads:
+                add_point_sums(t, row, cells, nbrs, fluid, params, schedule, probe_of, points, face, sums)
+                return
+        if wp.static(with_loads):
+            i = t - point_threads
+            if i < fluid_rows:
+                wp.static(add_loads)(i, row, nbrs, fluid, walls, params, schedule, loads)
+
+    return sample_state
+
+
+@wp.func
+def point_value(sums: wp.array(dtype=PointSums), q: int, c: int):
+    """Component c of point sum q, back from fixed point."""
+    return float(sums[q][c]) / POINT_UNITS[c]
+
+
+@wp.kernel(enable_backward=False)
+def reduce_samples(
+    schedule: Schedule, probe_of: wp.array(dtype=int), kind: wp.array(dtype=int), first_point: wp.array(dtype=int),
+    sums: wp.array(dtype=PointSums), crossing: wp.array(dtype=int), loads: Loads, gauge_points: int,
+):  # fmt: skip
+    """The rows taken since the last drain, ``gauge_points`` + LOAD_SLOTS a load threads a row: the
+    first find the gauges' crossings, the rest total the loads' slots.
+
+    Crossing: each gauge's first point from its foot up where the colour falls below ½ (``crossing``,
+    its point count before): the point q whose colour is below ½ with its lower neighbour's at or
+    above it, the lowest such q kept (an integer minimum, in any order). Totals: each load due, its
+    slots added into its total (integers: in any order), and cleared."""
+    t = wp.tid()
+    n_loads = loads.target.shape[0]
+    per_row = gauge_points + n_loads * LOAD_SLOTS
+    row = t // per_row
+    if row >= schedule.state[1]:
+        return
+    u = t - row * per_row
+    probes = schedule.due.shape[0]
+    if u < gauge_points:
+        k = probe_of[u]
+        if schedule.due_rows[row * probes + k] == 0 or kind[k] != ELEVATION or u == first_point[k]:
+            return
+        q = row * probe_of.shape[0] + u
+        if point_value(sums, q, 0) < 0.5 and point_value(sums, q - 1, 0) >= 0.5:
+            wp.atomic_min(crossing, row * probes + k, u - first_point[k])
+        return
+    slot = u - gauge_points
+    load = slot // LOAD_SLOTS
+    if load_due(loads, schedule.due_rows, row * probes, load):
+        part = loads.slots[row * n_loads * LOAD_SLOTS + slot]
+        loads.slots[row * n_loads * LOAD_SLOTS + slot] = LoadSum()
+        wp.atomic_add(loads.totals, row * n_loads + load, part)
 
 
 @wp.kernel(enable_backward=False)
@@ -281,22 +345,27 @@ def finish_sampling(
     load_of: wp.array(dtype=int),
     loads: Loads,
     columns: int,
+    n_points: int,
     values: wp.array(dtype=float),
 ):
-    """Probe k's columns of the row: its value, or NaN where it was not due; a force probe's from
-    its load's total (:func:`total_loads`), moved to its point."""
-    k = wp.tid()
-    row = schedule.state[0]
-    if row < 0:
+    """The rows taken since the last drain, a thread a row and a probe: the probe's columns of the
+    row, its value or NaN where it was not due (a force probe's from its load's total, moved to its
+    point); its points' sums cleared after, and its crossing reset."""
+    t = wp.tid()
+    probes = kind.shape[0]
+    row = t // probes
+    if row >= schedule.state[1]:
         return
+    k = t - row * probes
     c = row * columns + column[k]
     kk = kind[k]
     for a in range(width[k]):
         values[c + a] = wp.nan
-    if schedule.due[k] == 0:
+    if schedule.due_rows[t] == 0:
         return
     schedule.sampled[row] = 1  # (every probe due writes the same)
-    p0 = first_point[k]
+    n = point_count[k]
+    p0 = row * n_points + first_point[k]
     weight = float(0.0)
     if kk != FORCE:  # a load has no point
         weight = point_value(sums, p0, 0)
@@ -309,8 +378,7 @@ def finish_sampling(
         # from the gauge's foot up: the first point where the colour falls below ½ from at or
         # above it, interpolated; none: the whole gauge wet (its height) or dry (0). A foot on or
         # in a wall, where the colour is below ½, reads the surface above it all the same.
-        n = point_count[k]
-        q = crossing[k]
+        q = crossing[t]
         height = float(0.0)
         if q < n:
             above, below = point_value(sums, p0 + q - 1, 0), point_value(sums, p0 + q, 0)
@@ -318,14 +386,17 @@ def finish_sampling(
         elif point_value(sums, p0 + n - 1, 0) >= 0.5:
             height = float(n - 1) * step[k]
         values[c] = height
+        crossing[t] = n
     else:
-        total = loads.totals[load_of[k]]
+        total = loads.totals[row * loads.target.shape[0] + load_of[k]]
         units = loads.units
         f = wp.vec3(float(total[0]), float(total[1]), float(total[2])) / units[0]
         m = wp.vec3(float(total[3]), float(total[4]), float(total[5])) / units[1] - wp.cross(origin[k], f)
         for a in range(3):
             values[c + a] = f[a]
             values[c + 3 + a] = m[a]
+    for q in range(n):
+        sums[p0 + q] = PointSums()
 
 
 class Probes:
@@ -378,9 +449,9 @@ class Probes:
             self.face = wp.array([getattr(p, "radius", 0.0) for p in probes], dtype=float)
             self.points = wp.array(np.array(points, dtype=float).reshape(-1, 3), dtype=wp.vec3)
             self.probe_of = wp.array(probe_of, dtype=int)
-            self.sums = wp.zeros(max(1, len(points)), dtype=PointSums)
-            self.counts = wp.array(count, dtype=int)  # a gauge's crossing, before one is found
-            self.crossing = wp.zeros(len(probes), dtype=int)
+            # a row and a point, a row and a probe: cleared and reset by the row's finish
+            self.sums = wp.zeros(rows * max(1, len(points)), dtype=PointSums)
+            self.crossing = wp.array(np.tile(count, rows), dtype=int)
             self.schedule = Schedule()
             self.schedule.hz = wp.array([p.hz for p in probes], dtype=wp.float64)
             self.schedule.every = wp.array([p.every_substeps or 0 for p in probes], dtype=int)
@@ -390,13 +461,14 @@ class Probes:
             self.schedule.state = wp.zeros(2, dtype=int)
             self.schedule.times = wp.zeros(rows, dtype=wp.float64)
             self.schedule.sampled = wp.zeros(rows, dtype=int)
+            self.schedule.due_rows = wp.zeros(rows * len(probes), dtype=int)
             self.values = wp.zeros(rows * len(self.names), dtype=float)
             self.loads, load_of = self._loads(probes, targets, walls)
             self.load_of = wp.array(load_of, dtype=int)
         self.loaded = any(p.type == "force" for p in probes)
         self.gauged = any(p.type == "elevation" for p in probes)
-        self._load_pass = load_kernel(terms, half) if self.loaded else None
         self.device = wp.get_device(device)
+        self._sample = sampling_kernel(terms, half, bool(points), self.loaded)
         self.stream = wp.Stream(self.device) if self.device.is_cuda else None
 
     def _loads(self, probes, targets: list[int], walls) -> tuple[Loads, list[int]]:
@@ -416,7 +488,6 @@ class Probes:
         loads = Loads()
         loads.first = wp.array(np.cumsum([0] + [len(ks) for ks in keys.values()]), dtype=int)
         loads.probes = wp.array([k for ks in keys.values() for k in ks], dtype=int)
-        loads.due = self.schedule.due
         loads.target = wp.array([key[0] for key in keys], dtype=int)
         loads.region_min = wp.array(np.array([key[1][0] for key in keys], dtype=float).reshape(-1, 3), dtype=wp.vec3)
         loads.region_max = wp.array(np.array([key[1][1] for key in keys], dtype=float).reshape(-1, 3), dtype=wp.vec3)
@@ -426,8 +497,8 @@ class Probes:
         force_unit = 2.0**24 / (self.particle_mass * 9.81)
         reach = max(1.0, float(np.abs(walls.x.numpy()).max())) if keys else 1.0
         loads.units = wp.vec2(force_unit, force_unit / reach)
-        loads.slots = wp.zeros(len(keys) * LOAD_SLOTS, dtype=LoadSum)  # cleared by the sample that totals them
-        loads.totals = wp.zeros(len(keys), dtype=LoadSum)
+        loads.slots = wp.zeros(self.rows * len(keys) * LOAD_SLOTS, dtype=LoadSum)  # cleared as they are totalled
+        loads.totals = wp.zeros(self.rows * len(keys), dtype=LoadSum)
         return loads, load_of
 
     @property
@@ -437,54 +508,58 @@ class Probes:
         return (s.next_time, s.ticks, s.state)
 
     def schedule_substep(self, sim) -> None:
-        """Decide at the substep's start which probes are due (no host synchronisation)."""
+        """Decide at the substep's start which probes are due, and take its row (no host
+        synchronisation)."""
         wp.launch(begin_sampling, len(self.kind), inputs=(sim.clock, self.schedule, self.rows, self.loads))
 
     def sample(self, sim) -> None:
-        """Launch the substep's sampling once the state's pressure is known: on a GPU on the probes'
+        """Launch the substep's sums once the state's pressure is known: on a GPU on the probes'
         own stream, forked from the current one (:meth:`join` waits for it)."""
         if self.stream is None:
-            self._launch_sampling(sim)
+            self._launch_sums(sim)
             return
         self.stream.wait_stream(wp.get_stream(self.device))
         with wp.ScopedStream(self.stream, sync_enter=False):
-            self._launch_sampling(sim)
+            self._launch_sums(sim)
 
     def join(self) -> None:
-        """Make the current stream wait for the substep's sampling, then total its loads and write
-        its row (before the state moves on)."""
+        """Make the current stream wait for the substep's sums, which read the state, before the
+        state moves on."""
         if self.stream is not None:
             wp.get_stream(self.device).wait_stream(self.stream)
-        if self.loaded:
-            wp.launch(total_loads, self.loads.slots.shape[0], inputs=(self.loads,))
+
+    def _launch_sums(self, sim) -> None:
+        point_threads = len(self.points) * POINT_LANES
+        fluid_rows = sim.state.count if self.loaded else 0
         wp.launch(
-            finish_sampling, len(self.kind),
+            self._sample, max(len(self.kind), point_threads + fluid_rows),
+            inputs=(sim.neighbors.cells.view, sim.neighbors.view, sim.state.fields(), sim.wall_fields, sim.params,
+                    self.schedule, self.probe_of, self.points, self.face, self.sums, self.loads, point_threads,
+                    fluid_rows),
+        )  # fmt: skip
+
+    def finish_rows(self) -> None:
+        """The rows taken since the last drain written from their sums: the gauges' crossings and
+        the loads' totals (one launch, where there are any), then the rows (once a chunk, not a
+        substep)."""
+        gauge_points = len(self.points) if self.gauged else 0
+        n_loads = self.loads.target.shape[0]
+        if gauge_points or n_loads:
+            wp.launch(
+                reduce_samples, self.rows * (gauge_points + n_loads * LOAD_SLOTS),
+                inputs=(self.schedule, self.probe_of, self.kind, self.first_point, self.sums, self.crossing, self.loads,
+                        gauge_points),
+            )  # fmt: skip
+        wp.launch(
+            finish_sampling, self.rows * len(self.kind),
             inputs=(self.schedule, self.kind, self.column, self.width, self.first_point, self.point_count, self.origin,
-                    self.step, self.sums, self.crossing, self.load_of, self.loads, len(self.names)),
+                    self.step, self.sums, self.crossing, self.load_of, self.loads, len(self.names), len(self.points)),
             outputs=(self.values,),
         )  # fmt: skip
 
-    def _launch_sampling(self, sim) -> None:
-        st, n = sim.state, sim.state.count
-        fluid = st.fields()
-        if len(self.points):  # the launches a scene's probes need, only
-            self.sums.zero_()
-            wp.launch(
-                sample_points, len(self.points) * POINT_LANES,
-                inputs=(sim.neighbors.cells.view, sim.neighbors.view, fluid, sim.params, self.schedule, self.probe_of,
-                        self.points, self.face),
-                outputs=(self.sums,),
-            )  # fmt: skip
-        if self.gauged:
-            wp.copy(self.crossing, self.counts)
-            wp.launch(gauge_crossings, len(self.points), inputs=(self.schedule, self.probe_of, self.kind,
-                      self.first_point, self.sums), outputs=(self.crossing,))  # fmt: skip
-        if self._load_pass is not None:
-            wp.launch(self._load_pass, n, inputs=(sim.neighbors.view, fluid, sim.wall_fields, sim.params, self.loads))
-
     def drain(self) -> tuple[np.ndarray, np.ndarray]:
         """The rows sampled since the last drain, as (times (k,), values (k, columns)), and the
-        buffer emptied (a host read)."""
+        buffer emptied (a host read, after :meth:`finish_rows`)."""
         state = self.schedule.state.numpy()
         k = int(state[1])
         sampled = self.schedule.sampled.numpy()[:k] != 0
