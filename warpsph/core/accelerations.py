@@ -5,8 +5,6 @@ pressure force against fluid and walls in the same pass. A scheme that solves fo
 (DFSPH) takes the non-pressure part alone.
 """
 
-from __future__ import annotations
-
 import functools
 
 import warp as wp
@@ -99,7 +97,10 @@ def wall_term(terms: Terms, with_pressure: bool, half: bool) -> wp.Function:
 
 
 @functools.cache
-def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: int = 1) -> wp.Kernel:
+def acceleration_kernel(
+    terms: Terms, with_pressure: bool, half: bool, lanes: int = 1, sample: wp.Function | None = None,
+    sampling_type: type | None = None,
+) -> wp.Kernel:  # fmt: skip
     """a_i = g + (pressure) + (viscosity) + (artificial viscosity) + (surface tension) + (walls), m/s².
 
     ``half`` (pairs listed once, threads run in order): ``accel`` starts zeroed and collects the
@@ -108,6 +109,11 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
 
     The walls push with the pressure the boundary model gives them (``physics.boundary``), and rub
     with Akinci 2012's friction.
+
+    With ``sample`` (the probes' sums, :func:`warpsph.core.probes.sampling_func`, whose arrays are a
+    ``sampling_type``), the pass's first ``probe_threads`` threads run them on the state it reads:
+    dispatched first, their blocks run beside the rows' rather than after them, and need no
+    launch of their own (docs/benchmarks.md).
     """
     viscous, artificial, tension, surface_only = (
         terms.viscosity,
@@ -169,8 +175,9 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
             wall_gather(*wall_reads(terms, with_pressure)), wall_term(terms, with_pressure, half), half, lanes
         )
 
-    @wp.kernel(enable_backward=False, module="unique")
-    def accelerations(
+    @wp.func
+    def row_acceleration(
+        t: int,
         nbrs: Neighbors,
         fluid: FluidFields,
         walls: WallFields,
@@ -179,7 +186,7 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
         accel: wp.array(dtype=wp.vec3),
         stats: wp.array(dtype=float),
     ):
-        i, lane = row_of_thread(wp.tid(), lanes)
+        i, lane = row_of_thread(t, lanes)
         own = wp.static(gather)(fluid, i)
         a = wp.vec3(0.0)
         if lane == 0:
@@ -198,4 +205,38 @@ def acceleration_kernel(terms: Terms, with_pressure: bool, half: bool, lanes: in
             accel[i] = a
             record_max(stats, MAX_ACCEL2, wp.dot(a, a))
 
-    return accelerations
+    if sample is None:
+
+        @wp.kernel(enable_backward=False, module="unique")
+        def accelerations(
+            nbrs: Neighbors,
+            fluid: FluidFields,
+            walls: WallFields,
+            params: SphParams,
+            clock: wp.array(dtype=wp.float64),
+            accel: wp.array(dtype=wp.vec3),
+            stats: wp.array(dtype=float),
+        ):
+            row_acceleration(wp.tid(), nbrs, fluid, walls, params, clock, accel, stats)
+
+        return accelerations
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def sampled_accelerations(
+        nbrs: Neighbors,
+        fluid: FluidFields,
+        walls: WallFields,
+        params: SphParams,
+        clock: wp.array(dtype=wp.float64),
+        probes: sampling_type,
+        probe_threads: int,
+        accel: wp.array(dtype=wp.vec3),
+        stats: wp.array(dtype=float),
+    ):
+        t = wp.tid()
+        if t < probe_threads:
+            wp.static(sample)(t, nbrs, fluid, walls, params, probes)
+            return
+        row_acceleration(t - probe_threads, nbrs, fluid, walls, params, clock, accel, stats)
+
+    return sampled_accelerations

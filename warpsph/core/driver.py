@@ -112,7 +112,9 @@ class Simulation:
             self.scheme = scheme.create(setup)
             self.probes = None
             if scene.probes:  # a row a substep at most, drained after each chunk
-                self.probes = Probes(scene, self.terms, self.neighbors.half, self.walls, MAX_CHUNK + 1, self.device)
+                self.probes = Probes(
+                    scene, self.terms, self.neighbors.half, self.walls, MAX_CHUNK + 1, self.state.capacity, self.device
+                )
             self.probe_rows: list[tuple[np.ndarray, np.ndarray]] = []  # drained, not yet written
             # the small device arrays a redone chunk restores, and their copies at its start
             self._chunk_start = (
@@ -255,6 +257,16 @@ class Simulation:
             outputs=(self.stats,),
         )  # fmt: skip
 
+    def sampling_pass(self):
+        """Called by a scheme whose next pass reads the state the substep started from with its
+        pressure known (WCSPH's accelerations): the probes' sums for that pass to run as its first
+        threads, as (their function, their arrays, their thread count), which the driver then does
+        not launch; None without probes, or when they have sampled this substep."""
+        if self.probes is None or self._sampled:
+            return None
+        self._sampled = True
+        return self.probes.sampling_func, self.probes.view(self), self.probes.threads(self)
+
     def pressure_known(self) -> None:
         """Called by the scheme once a substep, when ``state.pressure`` holds the pressure of the
         state the substep started from: the probes sample it (launched, not waited for)."""
@@ -271,6 +283,8 @@ class Simulation:
         self.neighbors.sort(self.state.x, n)
         self.state.reorder(self.neighbors.order)
         self.neighbors.fill(self.state.x, n, *((walls.cells, walls.x) if walls is not None else (None, None)))
+        if self.probes is not None:
+            self.probes.lists_built(self)
 
     def set_frame_end(self, frame_end: float) -> None:
         """clock[2] = frame_end (s), the time substeps stop at (a substep's Δt is cut to reach it; at

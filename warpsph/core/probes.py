@@ -50,7 +50,7 @@ from warpsph.core.neighbors import (
     wall_neighbor,
 )
 from warpsph.core.pairs import FluidFields, WallFields, fluid_gather, wall_gather
-from warpsph.core.terms import SphParams, Terms
+from warpsph.core.terms import BLOCK, SphParams, Terms, whole_blocks
 from warpsph.errors import ConfigError
 from warpsph.kernels import spiky
 
@@ -91,7 +91,7 @@ class Loads:
     a region of it; the probes that name the same one (a force and moments about several points)
     share it. Per load l: its probes ``probes[first[l]:first[l + 1]]`` (it is summed when one of
     them is due), its target and region; a row and a load: its LOAD_SLOTS slots the fluid rows add
-    into, and its total; per wall particle its body."""
+    into, and its total; per wall particle its body; the fluid rows that have wall neighbours."""
 
     first: wp.array(dtype=int)
     probes: wp.array(dtype=int)
@@ -103,6 +103,8 @@ class Loads:
     units: wp.vec2  # fixed-point units: per N, per N·m
     slots: wp.array(dtype=LoadSum)
     totals: wp.array(dtype=LoadSum)
+    wall_rows: wp.array(dtype=int)  # the fluid rows with wall neighbours, in any order (the last list build's)
+    wall_row_count: wp.array(dtype=int)
 
 
 @wp.func
@@ -145,6 +147,15 @@ def begin_sampling(clock: wp.array(dtype=wp.float64), schedule: Schedule, rows: 
             for load in range(n_loads):
                 loads.totals[row * n_loads + load] = LoadSum()
         schedule.state[0] = row
+
+
+@wp.kernel(enable_backward=False)
+def list_wall_rows(nbrs: Neighbors, loads: Loads):
+    """Fluid row i in the loads' list where it has wall neighbours (at a place an atomic counter
+    gives: in any order, which the loads' integer sums do not see)."""
+    i = wp.tid()
+    if wall_count(nbrs, i) > 0:
+        loads.wall_rows[wp.atomic_add(loads.wall_row_count, 0, 1)] = i
 
 
 @wp.func
@@ -245,45 +256,64 @@ def row_loads(terms: Terms, half: bool) -> wp.Function:
     return add_row_loads
 
 
+@wp.struct
+class Sampling:
+    """What a substep's sums read and write besides the state (:func:`sampling_func`)."""
+
+    cells: Cells
+    schedule: Schedule
+    probe_of: wp.array(dtype=int)
+    points: wp.array(dtype=wp.vec3)
+    face: wp.array(dtype=float)
+    sums: wp.array(dtype=PointSums)
+    loads: Loads
+    point_threads: int
+    load_threads: int
+
+
 @functools.cache
-def sampling_kernel(terms: Terms, half: bool, with_points: bool, with_loads: bool) -> wp.Kernel:
-    """A substep's one launch of the probes' sums into its row: the first ``point_threads`` threads
-    walk the points (:func:`add_point_sums`), the rest are the fluid rows of the loads
-    (:func:`row_loads`); the first threads also keep which probes were due in the row. The parts
-    a scene's probes need, only."""
+def sampling_func(terms: Terms, half: bool, with_points: bool, with_loads: bool) -> wp.Function:
+    """Thread t of a substep's sums into its row: the first ``point_threads`` walk the points
+    (:func:`add_point_sums`), the next ``load_threads`` take the fluid rows that have wall
+    neighbours for the loads (:func:`row_loads`), each every load_threads-th of them; the first
+    threads also keep which probes were due in the row. The parts a scene's probes need, only."""
     add_loads = row_loads(terms, half) if with_loads else None
 
-    @wp.kernel(enable_backward=False, module="unique")
-    def sample_state(
-        cells: Cells,
-        nbrs: Neighbors,
-        fluid: FluidFields,
-        walls: WallFields,
-        params: SphParams,
-        schedule: Schedule,
-        probe_of: wp.array(dtype=int),
-        points: wp.array(dtype=wp.vec3),
-        face: wp.array(dtype=float),
-        sums: wp.array(dtype=PointSums),
-        loads: Loads,
-        point_threads: int,
-        fluid_rows: int,
+    @wp.func
+    def sample_into_row(
+        t: int, nbrs: Neighbors, fluid: FluidFields, walls: WallFields, params: SphParams, sampling: Sampling
     ):
-        t = wp.tid()
+        schedule = sampling.schedule
         row = schedule.state[0]
         if row < 0:
             return
         probes = schedule.due.shape[0]
         if t < probes:
             schedule.due_rows[row * probes + t] = schedule.due[t]
+        point_threads = sampling.point_threads
         if wp.static(with_points):
             if t < point_threads:
-                add_point_sums(t, row, cells, nbrs, fluid, params, schedule, probe_of, points, face, sums)
+                add_point_sums(t, row, sampling.cells, nbrs, fluid, params, schedule, sampling.probe_of,
+                               sampling.points, sampling.face, sampling.sums)  # fmt: skip
                 return
         if wp.static(with_loads):
-            i = t - point_threads
-            if i < fluid_rows:
-                wp.static(add_loads)(i, row, nbrs, fluid, walls, params, schedule, loads)
+            loads = sampling.loads
+            first = t - point_threads
+            if first < sampling.load_threads:  # (the threads past them, to whole blocks, take none)
+                for k in range(first, loads.wall_row_count[0], sampling.load_threads):
+                    wp.static(add_loads)(loads.wall_rows[k], row, nbrs, fluid, walls, params, schedule, loads)
+
+    return sample_into_row
+
+
+@functools.cache
+def sampling_kernel(terms: Terms, half: bool, with_points: bool, with_loads: bool) -> wp.Kernel:
+    """A substep's sums as a launch of their own (:func:`sampling_func`)."""
+    sample = sampling_func(terms, half, with_points, with_loads)
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def sample_state(nbrs: Neighbors, fluid: FluidFields, walls: WallFields, params: SphParams, sampling: Sampling):
+        wp.static(sample)(wp.tid(), nbrs, fluid, walls, params, sampling)
 
     return sample_state
 
@@ -402,8 +432,9 @@ def finish_sampling(
 class Probes:
     """The scene's probes on the device: their points, schedule and buffer of rows."""
 
-    def __init__(self, scene: Scene, terms: Terms, half: bool, walls, rows: int, device):
-        """``walls``: the scene's :class:`warpsph.core.boundaries.Walls`, or None without a container."""
+    def __init__(self, scene: Scene, terms: Terms, half: bool, walls, rows: int, capacity: int, device):
+        """``walls``: the scene's :class:`warpsph.core.boundaries.Walls`, or None without a container;
+        ``rows``: the buffer's; ``capacity``: the fluid particles'."""
         probes, dx = scene.probes, scene.particles.spacing
         wall_target = walls.target if walls is not None else None
         self.rows = rows
@@ -463,15 +494,18 @@ class Probes:
             self.schedule.sampled = wp.zeros(rows, dtype=int)
             self.schedule.due_rows = wp.zeros(rows * len(probes), dtype=int)
             self.values = wp.zeros(rows * len(self.names), dtype=float)
-            self.loads, load_of = self._loads(probes, targets, walls)
+            self.loads, load_of = self._loads(probes, targets, walls, capacity)
             self.load_of = wp.array(load_of, dtype=int)
         self.loaded = any(p.type == "force" for p in probes)
         self.gauged = any(p.type == "elevation" for p in probes)
         self.device = wp.get_device(device)
+        self.sampling_func = sampling_func(terms, half, bool(points), self.loaded)
         self._sample = sampling_kernel(terms, half, bool(points), self.loaded)
         self.stream = wp.Stream(self.device) if self.device.is_cuda else None
+        self._forked = False
+        self._wall_rows_seen: int | None = None
 
-    def _loads(self, probes, targets: list[int], walls) -> tuple[Loads, list[int]]:
+    def _loads(self, probes, targets: list[int], walls, capacity: int) -> tuple[Loads, list[int]]:
         """The force probes' :class:`Loads` (of no load where there are none), and each probe's load
         (0 for the others)."""
         far = np.full(3, 1.0e30)
@@ -499,6 +533,8 @@ class Probes:
         loads.units = wp.vec2(force_unit, force_unit / reach)
         loads.slots = wp.zeros(self.rows * len(keys) * LOAD_SLOTS, dtype=LoadSum)  # cleared as they are totalled
         loads.totals = wp.zeros(self.rows * len(keys), dtype=LoadSum)
+        loads.wall_rows = wp.zeros(capacity if keys else 1, dtype=int)
+        loads.wall_row_count = wp.zeros(1, dtype=int)
         return loads, load_of
 
     @property
@@ -512,31 +548,60 @@ class Probes:
         synchronisation)."""
         wp.launch(begin_sampling, len(self.kind), inputs=(sim.clock, self.schedule, self.rows, self.loads))
 
+    def view(self, sim) -> Sampling:
+        """What the substep's sums read and write besides the state, and their thread counts."""
+        v = Sampling()
+        v.cells, v.schedule, v.probe_of, v.points = sim.neighbors.cells.view, self.schedule, self.probe_of, self.points
+        v.face, v.sums, v.loads = self.face, self.sums, self.loads
+        v.point_threads = len(self.points) * POINT_LANES
+        v.load_threads = self._load_threads(sim)
+        return v
+
+    def threads(self, sim) -> int:
+        """The sums' threads, in whole blocks (a pass that runs them first keeps its rows' lanes in
+        their warps)."""
+        return whole_blocks(max(len(self.kind), len(self.points) * POINT_LANES + self._load_threads(sim)))
+
+    def _load_threads(self, sim) -> int:
+        """Threads for the loads' rows: half as many again as the first list build had rows with wall
+        neighbours (a thread takes every so many of them, however many a later build has), at most
+        the fluid's rows."""
+        if not self.loaded:
+            return 0
+        if self._wall_rows_seen is None:
+            return sim.state.count
+        return min(sim.state.count, max(BLOCK, (3 * self._wall_rows_seen) // 2))
+
+    def lists_built(self, sim) -> None:
+        """After a list build: the fluid rows that have wall neighbours, which the loads walk (their
+        count read once, on the first build, to size the loads' threads)."""
+        if not self.loaded:
+            return
+        self.loads.wall_row_count.zero_()
+        wp.launch(list_wall_rows, sim.state.count, inputs=(sim.neighbors.view, self.loads))
+        if self._wall_rows_seen is None and not self.device.is_capturing:
+            self._wall_rows_seen = int(self.loads.wall_row_count.numpy()[0])
+
     def sample(self, sim) -> None:
-        """Launch the substep's sums once the state's pressure is known: on a GPU on the probes'
-        own stream, forked from the current one (:meth:`join` waits for it)."""
+        """Launch the substep's sums once the state's pressure is known, as a launch of their own
+        (a scheme whose passes do not run them, :meth:`view`): on a GPU on the probes' own stream,
+        forked from the current one (:meth:`join` waits for it)."""
+        args = (sim.neighbors.view, sim.state.fields(), sim.wall_fields, sim.params, self.view(sim))
         if self.stream is None:
-            self._launch_sums(sim)
+            wp.launch(self._sample, self.threads(sim), inputs=args)
             return
         self.stream.wait_stream(wp.get_stream(self.device))
         with wp.ScopedStream(self.stream, sync_enter=False):
-            self._launch_sums(sim)
+            wp.launch(self._sample, self.threads(sim), inputs=args)
+        self._forked = True
 
     def join(self) -> None:
-        """Make the current stream wait for the substep's sums, which read the state, before the
-        state moves on."""
-        if self.stream is not None:
+        """Make the current stream wait for the substep's sums, where they ran on the probes' stream,
+        before the state moves on."""
+        if self._forked:
             wp.get_stream(self.device).wait_stream(self.stream)
-
-    def _launch_sums(self, sim) -> None:
-        point_threads = len(self.points) * POINT_LANES
-        fluid_rows = sim.state.count if self.loaded else 0
-        wp.launch(
-            self._sample, max(len(self.kind), point_threads + fluid_rows),
-            inputs=(sim.neighbors.cells.view, sim.neighbors.view, sim.state.fields(), sim.wall_fields, sim.params,
-                    self.schedule, self.probe_of, self.points, self.face, self.sums, self.loads, point_threads,
-                    fluid_rows),
-        )  # fmt: skip
+            self._forked = False
+        self._wall_rows_seen: int | None = None
 
     def finish_rows(self) -> None:
         """The rows taken since the last drain written from their sums: the gauges' crossings and

@@ -27,6 +27,7 @@ from warpsph.core.pairs import (
     wall_gather,
     wall_sum,
 )
+from warpsph.core.probes import Sampling
 from warpsph.core.terms import SphParams, Terms, ramped_gravity
 from warpsph.forces.pressure import linear_pressure, tait_pressure
 from warpsph.kernels import density_rate_share, spiky, spiky_gradient_at
@@ -194,14 +195,19 @@ class WCSPH:
             inputs=(nbrs, fluid, sim.wall_fields, sim.params, sim.clock, self.shares),
             outputs=(st.density, st.pressure),
         )
-        sim.pressure_known()
         if self.terms.surface_tension:
             normals = normals_kernel(self.half, density_lanes)
             wp.launch(normals, density_lanes * n, inputs=(nbrs, fluid, sim.params, st.normal))
+        sampling = sim.sampling_pass()  # the probes' sums, as the pass's first threads
+        if sampling is None:
+            kernel, probes, extra = acceleration_kernel(self.terms, True, self.half, lanes), (), 0
+        else:
+            sample, view, extra = sampling
+            kernel, probes = acceleration_kernel(self.terms, True, self.half, lanes, sample, Sampling), (view, extra)
         wp.launch(
-            acceleration_kernel(self.terms, True, self.half, lanes),
-            lanes * n,
-            inputs=(nbrs, fluid, sim.wall_fields, sim.params, sim.clock),
+            kernel,
+            extra + lanes * n,
+            inputs=(nbrs, fluid, sim.wall_fields, sim.params, sim.clock, *probes),
             outputs=(st.accel, sim.stats),
         )
 
