@@ -7,7 +7,10 @@ fill ``state.accel`` for the current positions), then chooses the time step, the
 ``correct`` (a pressure solve with that step's Δt, or nothing), then integrates; the boundary
 model's ``begin_step`` comes first in the scheme's density pass. The scheme calls
 ``sim.pressure_known()`` once a substep, as soon as ``state.pressure`` holds the pressure of the
-state the substep started from (the probes sample it then).
+state the substep started from (the probes sample it then, in a launch of their own), or, where
+its next pass reads that state, runs the probes' sums as that pass's first threads
+(``sim.sampling_pass()``: WCSPH's accelerations); a scheme that does neither has them sampled
+before the integration.
 """
 
 from __future__ import annotations
