@@ -299,7 +299,10 @@ def sampling_func(terms: Terms, half: bool, with_points: bool, with_loads: bool)
         if wp.static(with_loads):
             loads = sampling.loads
             first = t - point_threads
-            if first < sampling.load_threads:  # (the threads past them, to whole blocks, take none)
+            due = int(0)  # a load due this substep (none: the rows are not walked)
+            for load in range(loads.target.shape[0]):
+                due = due | int(load_due(loads, schedule.due, 0, load))
+            if first < sampling.load_threads and due != 0:  # (the threads past them, to whole blocks, take none)
                 for k in range(first, loads.wall_row_count[0], sampling.load_threads):
                     wp.static(add_loads)(loads.wall_rows[k], row, nbrs, fluid, walls, params, schedule, loads)
 
