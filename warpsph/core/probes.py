@@ -3,15 +3,17 @@ transducer, a wave gauge or a load cell samples an experiment (``scene.probes``)
 
 A substep samples the state it starts from (positions, velocities, and the pressure the scheme
 computed for them; its time t), so a probe reads what the forces of that substep were computed
-from, in two launches whatever the probes: at its start, a thread a probe, which probes are due
-(a rate's k/rate s passed, or every N substeps) and the substep's row of the device buffer; once
-the scheme has the state's pressure (:meth:`Probes.sample`: WCSPH after its density pass, DFSPH
-after its solve), the sums over the points and the loads' fluid rows into that row's sums. On a
-GPU the sums run on a stream of their own, beside the scheme's next passes, which only read what
-they read, and the substep waits for them before it integrates (:meth:`Probes.join`). The rows
-are written from their sums once a chunk (:meth:`Probes.finish_rows`: the gauges' crossings and
-the loads' totals, then the values, NaN for probes not due; a row where none was due is dropped),
-and the driver drains the buffer after it, so it holds at most a chunk's substeps.
+from: at its start a launch, a thread a probe, decides which probes are due (a rate's k/rate s
+passed, or every N substeps) and takes the substep's row of the device buffer; once the scheme
+has the state's pressure, the sums over the points and the loads' fluid rows go into that row's
+sums (:func:`sampling_func`), run by WCSPH as the first threads of its accelerations pass
+(``sim.sampling_pass()``: no launch of their own, their blocks dispatched before the rows'), and
+by DFSPH after its solve as a launch of their own (:meth:`Probes.sample`; on a GPU on a stream of
+its own beside the scheme's next passes, which only read what it reads, joined before the
+integration, :meth:`Probes.join`). The rows are written from their sums once a chunk
+(:meth:`Probes.finish_rows`: the gauges' crossings and the loads' totals, then the values, NaN
+for probes not due; a row where none was due is dropped), and the driver drains the buffer after
+it, so it holds at most a chunk's substeps.
 
 Interpolation at a point x (pressure, velocity, the gauge's colour function): Shepard-normalised
 sums over the fluid within h, f(x) = Σ_j V_j f_j W_j / Σ_j V_j W_j, V_j = m/ρ_j, spiky W at the
