@@ -25,7 +25,7 @@ from warpsph.core.integration import integrate_kernel
 from warpsph.core.interfaces import SchemeSetup
 from warpsph.core.neighbors import NeighborSearch, account_move
 from warpsph.core.pairs import WallFields, WallSums
-from warpsph.core.probes import Probes
+from warpsph.core.probes import Probes, Sampling
 from warpsph.core.state import ParticleState
 from warpsph.core.terms import Terms, make_params, sound_speed, whole_blocks
 from warpsph.device import resolve_device
@@ -257,7 +257,7 @@ class Simulation:
             outputs=(self.stats,),
         )  # fmt: skip
 
-    def sampling_pass(self):
+    def sampling_pass(self) -> tuple[wp.Function, Sampling, int] | None:
         """Called by a scheme whose next pass reads the state the substep started from with its
         pressure known (WCSPH's accelerations): the probes' sums for that pass to run as its first
         threads, as (their function, their arrays, their thread count), which the driver then does
