@@ -4,7 +4,9 @@ A cube of fluid settling in a box (``bench_wcsph``'s ``box`` case) is run withou
 (8 pressure transducers on a side wall, 4 wave gauges, 2 velocity probes, the walls' load and a
 second load about another point), each at 20 kHz with the step held at 50 µs, so every probe is
 due at every substep: the heaviest case the acceptance names. The two solvers are timed in
-alternating blocks of chunks in one process, beside Warp's ``example_sph`` on the same particles.
+alternating blocks of chunks in one process (A B, B A, …), beside Warp's ``example_sph`` on the
+same particles; ``probe_cost`` is the whole run's, ``probe_cost_median_block`` the median of each
+block's against its pair's (steadier on a card whose clocks drift).
 
     python -m benchmarks.bench_probes --device cuda:0 --side 100
     python -m benchmarks.bench_probes --device cuda:0 --side 100 --kinds force   # one type alone
@@ -72,17 +74,20 @@ def main() -> None:
         solvers[label] = solver
     device = solvers["with"].device
     seconds = {label: [] for label in solvers}
-    substeps = {label: 0 for label in solvers}
-    for _ in range(args.blocks):
-        for label, solver in solvers.items():
+    substeps = {label: [] for label in solvers}
+    for block in range(args.blocks):  # A B, B A, A B, …: a drift of the card's clocks cancels in pairs
+        for label in ("without", "with") if block % 2 == 0 else ("with", "without"):
+            solver = solvers[label]
             wp.synchronize_device(device)
             before, start = solver.steps, time.perf_counter()
             for _ in range(args.chunks):
                 solver.run_chunk(MAX_CHUNK)
             wp.synchronize_device(device)
             seconds[label].append(time.perf_counter() - start)
-            substeps[label] += solver.steps - before
-    ms = {label: 1e3 * sum(seconds[label]) / substeps[label] for label in solvers}
+            substeps[label].append(solver.steps - before)
+    ms = {label: 1e3 * sum(seconds[label]) / sum(substeps[label]) for label in solvers}
+    per_block = [(seconds["with"][k] / substeps["with"][k]) / (seconds["without"][k] / substeps["without"][k]) - 1
+                 for k in range(args.blocks)]  # fmt: skip
     ref = ReferenceSPH(solvers["with"].field("position"), solvers["with"].params.support_radius, device)
     ref_ms = 1e3 * timed(ref.substep, 20, device)
     drained = solvers["with"].probe_rows  # (times, values) a chunk, kept in memory without a run folder
@@ -97,7 +102,9 @@ def main() -> None:
         "ms_per_substep_without": ms["without"],
         "ms_per_substep_with": ms["with"],
         "probe_cost": ms["with"] / ms["without"] - 1,
-        "block_ms_per_substep": {k: [1e3 * s / (args.chunks * MAX_CHUNK) for s in v] for k, v in seconds.items()},
+        "probe_cost_per_block": per_block,  # each block's with against its pair's without
+        "probe_cost_median_block": float(np.median(per_block)),
+        "block_ms_per_substep": {k: [1e3 * t / n for t, n in zip(v, substeps[k])] for k, v in seconds.items()},
         "example_sph_ms_per_substep": ref_ms,
         "ratio_with_to_example_sph": ms["with"] / ref_ms,
         "sample_rows": sum(len(times) for times, _ in drained),
