@@ -7,7 +7,6 @@ import pytest
 
 from tests.test_hydrostatic import CONFIG
 from warpsph.cli import main
-from warpsph.core.probes import Probes
 from warpsph.io.export import read_run_frames
 from warpsph.io.probes_csv import read_probes
 from warpsph.reader import load_scene
@@ -116,24 +115,6 @@ def test_dfsph_loads_the_walls_with_the_fluids_weight(tmp_path):
     weight = manifest["particles"] * scene.physics.rest_density * scene.particles.spacing**3 * 9.81
     settled = table["time"] > 0.8
     assert abs(-np.mean(table["load_y"][settled]) / weight - 1.0) < 0.01
-
-
-def test_a_load_thread_taking_several_wall_rows_gives_the_same_bits(tmp_path, monkeypatch):
-    """The loads walk the rows with wall neighbours a thread each, or every so many a thread where a
-    later build has more than the first (a dam break spreading over its floor): seven threads for
-    some hundreds of rows give the same loads to the bit (integer sums)."""
-    probe = ("probes=[{name: load, type: force, target: walls, position: [0.05, 0.0, 0.025], every_substeps: 1},"
-             "{name: floor, type: force, target: walls, position: [0.0, 0.0, 0.0], every_substeps: 1,"
-             " region: {min: [-1.0, -1.0, -1.0], max: [1.0, 0.0, 1.0]}}]")  # fmt: skip
-    scene = load_scene(CONFIG, ["device=cpu", "time.end_time=0.02", probe])
-    tables = []
-    for threads in (None, 7):
-        if threads is not None:
-            monkeypatch.setattr(Probes, "_load_threads", lambda self, sim, n=threads: min(n, sim.state.count))
-        run_scene(scene, tmp_path / str(threads), progress=False)
-        tables.append(read_probes(tmp_path / str(threads))[1])
-    assert tables[0].shape[0] > 10 and np.all(np.abs(tables[0][:, 1:]).sum(axis=0)[[1, 7]] > 0)
-    np.testing.assert_array_equal(tables[1], tables[0])
 
 
 def test_a_region_loads_one_wall_the_floor_the_weight_a_side_wall_half_rho_g_h_squared(tank):

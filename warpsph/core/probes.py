@@ -52,7 +52,7 @@ from warpsph.core.neighbors import (
     wall_neighbor,
 )
 from warpsph.core.pairs import FluidFields, WallFields, fluid_gather, wall_gather
-from warpsph.core.terms import BLOCK, SphParams, Terms, whole_blocks
+from warpsph.core.terms import SphParams, Terms, whole_blocks
 from warpsph.errors import ConfigError
 from warpsph.kernels import spiky
 
@@ -226,9 +226,7 @@ def row_loads(terms: Terms, half: bool) -> wp.Function:
         i: int, row: int, nbrs: Neighbors, fluid: FluidFields, walls: WallFields, params: SphParams,
         schedule: Schedule, loads: Loads,
     ):  # fmt: skip
-        m = wall_count(nbrs, i)
-        if m == 0:
-            return
+        m = wall_count(nbrs, i)  # (> 0: the row is listed)
         own = wp.static(gather)(fluid, i)
         h = params.support_radius
         n_loads = loads.target.shape[0]
@@ -270,15 +268,14 @@ class Sampling:
     sums: wp.array(dtype=PointSums)
     loads: Loads
     point_threads: int
-    load_threads: int
 
 
 @functools.cache
 def sampling_func(terms: Terms, half: bool, with_points: bool, with_loads: bool) -> wp.Function:
     """Thread t of a substep's sums into its row: the first ``point_threads`` walk the points
-    (:func:`add_point_sums`), the next ``load_threads`` take the fluid rows that have wall
-    neighbours for the loads (:func:`row_loads`), each every load_threads-th of them; the first
-    threads also keep which probes were due in the row. The parts a scene's probes need, only."""
+    (:func:`add_point_sums`), the next take a fluid row each of those that have wall neighbours,
+    for the loads (:func:`row_loads`); the first threads also keep which probes
+    were due in the row. The parts a scene's probes need, only."""
     add_loads = row_loads(terms, half) if with_loads else None
 
     @wp.func
@@ -304,9 +301,8 @@ def sampling_func(terms: Terms, half: bool, with_points: bool, with_loads: bool)
             due = int(0)  # a load due this substep (none: the rows are not walked)
             for load in range(loads.target.shape[0]):
                 due = due | int(load_due(loads, schedule.due, 0, load))
-            if first < sampling.load_threads and due != 0:  # (the threads past them, to whole blocks, take none)
-                for k in range(first, loads.wall_row_count[0], sampling.load_threads):
-                    wp.static(add_loads)(loads.wall_rows[k], row, nbrs, fluid, walls, params, schedule, loads)
+            if due != 0 and first < loads.wall_row_count[0]:
+                wp.static(add_loads)(loads.wall_rows[first], row, nbrs, fluid, walls, params, schedule, loads)
 
     return sample_into_row
 
@@ -508,7 +504,6 @@ class Probes:
         self._sample = sampling_kernel(terms, half, bool(points), self.loaded)
         self.stream = wp.Stream(self.device) if self.device.is_cuda else None
         self._forked = False
-        self._wall_rows_seen: int | None = None
 
     def _loads(self, probes, targets: list[int], walls, capacity: int) -> tuple[Loads, list[int]]:
         """The force probes' :class:`Loads` (of no load where there are none), and each probe's load
@@ -559,33 +554,21 @@ class Probes:
         v.cells, v.schedule, v.probe_of, v.points = sim.neighbors.cells.view, self.schedule, self.probe_of, self.points
         v.face, v.sums, v.loads = self.face, self.sums, self.loads
         v.point_threads = len(self.points) * POINT_LANES
-        v.load_threads = self._load_threads(sim)
         return v
 
     def threads(self, sim) -> int:
         """The sums' threads, in whole blocks (a pass that runs them first keeps its rows' lanes in
-        their warps)."""
-        return whole_blocks(max(len(self.kind), len(self.points) * POINT_LANES + self._load_threads(sim)))
-
-    def _load_threads(self, sim) -> int:
-        """Threads for the loads' rows: half as many again as the first list build had rows with wall
-        neighbours (a thread takes every so many of them, however many a later build has), at most
-        the fluid's rows."""
-        if not self.loaded:
-            return 0
-        if self._wall_rows_seen is None:
-            return sim.state.count
-        return min(sim.state.count, max(BLOCK, (3 * self._wall_rows_seen) // 2))
+        their warps): the points', then for the loads one a fluid row, as many as there can be rows
+        with wall neighbours (their count is known on the device only; the threads past it return)."""
+        load_threads = sim.state.count if self.loaded else 0
+        return whole_blocks(max(len(self.kind), len(self.points) * POINT_LANES + load_threads))
 
     def lists_built(self, sim) -> None:
-        """After a list build: the fluid rows that have wall neighbours, which the loads walk (their
-        count read once, on the first build, to size the loads' threads)."""
+        """After a list build: the fluid rows that have wall neighbours, which the loads walk."""
         if not self.loaded:
             return
         self.loads.wall_row_count.zero_()
         wp.launch(list_wall_rows, sim.state.count, inputs=(sim.neighbors.view, self.loads))
-        if self._wall_rows_seen is None and not self.device.is_capturing:
-            self._wall_rows_seen = int(self.loads.wall_row_count.numpy()[0])
 
     def sample(self, sim) -> None:
         """Launch the substep's sums once the state's pressure is known, as a launch of their own
@@ -606,7 +589,6 @@ class Probes:
         if self._forked:
             wp.get_stream(self.device).wait_stream(self.stream)
             self._forked = False
-        self._wall_rows_seen: int | None = None
 
     def finish_rows(self) -> None:
         """The rows taken since the last drain written from their sums: the gauges' crossings and
