@@ -7,6 +7,7 @@ import pytest
 
 from tests.test_hydrostatic import CONFIG
 from warpsph.cli import main
+from warpsph.core import probes
 from warpsph.io.export import read_run_frames
 from warpsph.io.probes_csv import read_probes
 from warpsph.reader import load_scene
@@ -115,6 +116,28 @@ def test_dfsph_loads_the_walls_with_the_fluids_weight(tmp_path):
     weight = manifest["particles"] * scene.physics.rest_density * scene.particles.spacing**3 * 9.81
     settled = table["time"] > 0.8
     assert abs(-np.mean(table["load_y"][settled]) / weight - 1.0) < 0.01
+
+
+def test_the_loads_summed_in_the_wall_loop_are_those_the_rows_walk(tmp_path, monkeypatch):
+    """WCSPH's wall loop sums the loads (a bit a load on each wall particle) where the sums would
+    walk the rows with wall neighbours again: the same forces and moments to round-off (each row's
+    sum in another order, the moment about x_i for x_b, the pair being central)."""
+    probe = ("probes=[{name: load, type: force, target: walls, position: [0.05, 0.0, 0.025], every_substeps: 1},"
+             "{name: left, type: force, target: walls, position: [0.0, 0.0, 0.0], every_substeps: 1,"
+             " region: {min: [-1.0, 0.0, -1.0], max: [0.0, 1.0, 1.0]}}]")  # fmt: skip
+    scene = load_scene(CONFIG, ["device=cpu", "time.end_time=0.02", probe])
+    tables = {}
+    for folded in (probes.FOLDED_LOADS, 0):
+        monkeypatch.setattr(probes, "FOLDED_LOADS", folded)
+        run_scene(scene, tmp_path / str(folded), progress=False)
+        tables[folded > 0] = read_probes(tmp_path / str(folded))[1]
+    summed, walked = tables[True], tables[False]
+    np.testing.assert_array_equal(summed[:, 0], walked[:, 0])
+    for first in (1, 7):  # each load: its force to 1e-6 of its largest, its moment to that times the tank's width
+        force = np.abs(walked[:, first : first + 3]).max()
+        assert force > 0
+        for cols, size in ((slice(first, first + 3), force), (slice(first + 3, first + 6), 0.1 * force)):
+            assert np.abs(summed[:, cols] - walked[:, cols]).max() < 1e-6 * size
 
 
 def test_a_region_loads_one_wall_the_floor_the_weight_a_side_wall_half_rho_g_h_squared(tank):

@@ -99,7 +99,7 @@ def wall_term(terms: Terms, with_pressure: bool, half: bool) -> wp.Function:
 @functools.cache
 def acceleration_kernel(
     terms: Terms, with_pressure: bool, half: bool, lanes: int = 1, sample: wp.Function | None = None,
-    sampling_type: type | None = None,
+    sampling_type: type | None = None, loads: int = 0, add_loads: wp.Function | None = None,
 ) -> wp.Kernel:  # fmt: skip
     """a_i = g + (pressure) + (viscosity) + (artificial viscosity) + (surface tension) + (walls), m/s².
 
@@ -113,7 +113,10 @@ def acceleration_kernel(
     With ``sample`` (the probes' sums, :func:`warpsph.core.probes.sampling_func`, whose arrays are a
     ``sampling_type``), the pass's first ``probe_threads`` threads run them on the state it reads:
     dispatched first, their blocks run beside the rows' rather than after them, and need no
-    launch of their own (docs/benchmarks.md).
+    launch of their own (docs/benchmarks.md). With ``loads`` (at most 8), the row's wall loop also
+    sums, for each load l, the wall terms of the wall particles whose bit l is set (``walls.loads``),
+    which ``add_loads(i, x_i, parts, probes)`` adds to the probes' loads; the acceleration itself is
+    summed as without, in the same order.
     """
     viscous, artificial, tension, surface_only = (
         terms.viscosity,
@@ -170,7 +173,25 @@ def acceleration_kernel(
 
     over_fluid = fluid_sum(gather, pair_acceleration, half, lanes, turn, skip_past_end=True)
     over_walls = None
-    if model is not None:
+    parts_type = wp.types.matrix(shape=(loads + 1, 3), dtype=float)  # a_i, then each load's wall terms
+    if model is not None and loads:
+        term = wall_term(terms, with_pressure, half)
+
+        @wp.func
+        def split_wall_term(d: wp.vec3, own: FluidPoint, wall: WallPoint, params: SphParams):
+            """The wall term in row 0, and in row 1 + l where the wall particle is in load l."""
+            a, _ = wp.static(term)(d, own, wall, params)
+            m = parts_type()
+            for c in range(3):
+                m[0, c] = a[c]
+            for load in range(wp.static(loads)):
+                if (wall.loads >> load) & 1 != 0:
+                    for c in range(3):
+                        m[1 + load, c] = a[c]
+            return m, m
+
+        over_walls = wall_sum(wall_gather(*wall_reads(terms, with_pressure), "loads"), split_wall_term, half, lanes)
+    elif model is not None:
         over_walls = wall_sum(
             wall_gather(*wall_reads(terms, with_pressure)), wall_term(terms, with_pressure, half), half, lanes
         )
@@ -197,13 +218,25 @@ def acceleration_kernel(
         if wp.static(tension and surface_only):
             own.at_surface = wp.length(own.normal) > params.surface_threshold
         a = over_fluid(nbrs, i, lane, own, fluid, params, a, wp.vec3(0.0), accel)
-        if wp.static(model is not None):
+        parts = parts_type()
+        if wp.static(model is not None and loads > 0):
+            for c in range(3):
+                parts[0, c] = a[c]  # the acceleration's sum runs on in row 0, as it would alone
+            parts = wp.static(over_walls)(nbrs, i, lane, own, walls, params, parts, parts_type(), accel)
+            a = wp.vec3(parts[0, 0], parts[0, 1], parts[0, 2])
+        elif wp.static(model is not None):
             a = wp.static(over_walls)(nbrs, i, lane, own, walls, params, a, wp.vec3(0.0), accel)
         if wp.static(lanes > 1):
             a = lane_group_sum_vec3(a, lanes)
+            if wp.static(loads > 0):
+                for load in range(wp.static(loads)):
+                    f = lane_group_sum_vec3(wp.vec3(parts[1 + load, 0], parts[1 + load, 1], parts[1 + load, 2]), lanes)
+                    for c in range(3):
+                        parts[1 + load, c] = f[c]
         if lane == 0:
             accel[i] = a
             record_max(stats, MAX_ACCEL2, wp.dot(a, a))
+        return i, lane, own.x, parts
 
     if sample is None:
 
@@ -237,6 +270,9 @@ def acceleration_kernel(
         if t < probe_threads:
             wp.static(sample)(t, nbrs, fluid, walls, params, probes)
             return
-        row_acceleration(t - probe_threads, nbrs, fluid, walls, params, clock, accel, stats)
+        i, lane, x, parts = row_acceleration(t - probe_threads, nbrs, fluid, walls, params, clock, accel, stats)
+        if wp.static(loads > 0):
+            if lane == 0:
+                wp.static(add_loads)(i, x, parts, probes)
 
     return sampled_accelerations

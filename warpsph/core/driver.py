@@ -106,6 +106,7 @@ class Simulation:
             else:
                 self.wall_fields.x, self.wall_fields.v = wp.zeros(1, dtype=wp.vec3), wp.zeros(1, dtype=wp.vec3)
                 self.wall_fields.psi, self.wall_fields.sums = wp.zeros(1, dtype=float), wp.zeros(1, dtype=WallSums)
+            self.wall_fields.loads = wp.zeros(1, dtype=int)  # the probes' loads set it
             gate_speed = max((float(np.linalg.norm(g.velocity)) for g in scene.gates), default=0.0)
             self.neighbors = NeighborSearch(layout, h, capacity, self.device, gate_speed, spacing=spacing)
             setup = SchemeSetup(self.terms, scene.physics, self.neighbors.half, self.state, self.device, pressures)
@@ -115,6 +116,7 @@ class Simulation:
                 self.probes = Probes(
                     scene, self.terms, self.neighbors.half, self.walls, MAX_CHUNK + 1, self.state.capacity, self.device
                 )
+                self.wall_fields.loads = self.probes.wall_loads
             self.probe_rows: list[tuple[np.ndarray, np.ndarray]] = []  # drained, not yet written
             # the small device arrays a redone chunk restores, and their copies at its start
             self._chunk_start = (
@@ -257,15 +259,16 @@ class Simulation:
             outputs=(self.stats,),
         )  # fmt: skip
 
-    def sampling_pass(self) -> tuple[wp.Function, Sampling, int] | None:
+    def sampling_pass(self) -> tuple[wp.Function, Sampling, int, int, wp.Function] | None:
         """Called by a scheme whose next pass reads the state the substep started from with its
         pressure known (WCSPH's accelerations): the probes' sums for that pass to run as its first
-        threads, as (their function, their arrays, their thread count), which the driver then does
-        not launch; None without probes, or when they have sampled this substep."""
+        threads, which the driver then does not launch, and the loads it sums in its wall loop
+        (:meth:`warpsph.core.probes.Probes.pass_sampling`); None without probes, or when they have
+        sampled this substep."""
         if self.probes is None or self._sampled:
             return None
         self._sampled = True
-        return self.probes.sampling_func, self.probes.view(self), self.probes.threads(self)
+        return self.probes.pass_sampling(self)
 
     def pressure_known(self) -> None:
         """Called by the scheme once a substep, when ``state.pressure`` holds the pressure of the

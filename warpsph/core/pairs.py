@@ -77,6 +77,7 @@ class WallFields:
     v: wp.array(dtype=wp.vec3)
     psi: wp.array(dtype=float)
     sums: wp.array(dtype=WallSums)
+    loads: wp.array(dtype=int)  # the probes' loads each wall particle is in, a bit a load (one placeholder row without)
 
 
 @wp.struct
@@ -85,10 +86,11 @@ class WallPoint:
     v: wp.vec3
     psi: float
     sums: WallSums
+    loads: int
 
 
 FLUID_READS = ("v", "accel", "density", "pressure", "normal", "kappa")
-WALL_READS = ("psi", "v", "sums")
+WALL_READS = ("psi", "v", "sums", "loads")
 
 
 @functools.cache
@@ -123,7 +125,7 @@ def fluid_gather(*reads: str) -> wp.Function:
 def wall_gather(*reads: str) -> wp.Function:
     """gather(walls, b) → the :class:`WallPoint` of wall particle b: x, and those of ``reads``."""
     assert set(reads) <= set(WALL_READS), reads
-    psi, v, sums = (name in reads for name in WALL_READS)
+    psi, v, sums, loads = (name in reads for name in WALL_READS)
 
     @wp.func
     def gather(walls: WallFields, b: int):
@@ -135,6 +137,8 @@ def wall_gather(*reads: str) -> wp.Function:
             p.v = walls.v[b]
         if wp.static(sums):
             p.sums = walls.sums[b]
+        if wp.static(loads):
+            p.loads = walls.loads[b]
         return p
 
     return gather

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import Any
 
 import numpy as np
 import warp as wp
@@ -70,6 +71,7 @@ POINT_LANES = wp.constant(16)  # threads a point (a span of 3-4 cells a side: 9-
 LINE_LANES = wp.constant(4)  # of them share a line, each taking every fourth of its rows
 LoadSum = wp.types.vector(length=6, dtype=wp.int64)  # F (3), Σ x × F (3), in the loads' units
 LOAD_SLOTS = wp.constant(128)  # a load's fixed-point slots: fluid row i adds into slot i mod 128
+FOLDED_LOADS = 8  # at most this many loads summed in a scheme's own wall loop (a bit each: walls.loads)
 
 
 @wp.struct
@@ -158,6 +160,20 @@ def list_wall_rows(nbrs: Neighbors, loads: Loads):
     i = wp.tid()
     if wall_count(nbrs, i) > 0:
         loads.wall_rows[wp.atomic_add(loads.wall_row_count, 0, 1)] = i
+
+
+@wp.kernel(enable_backward=False)
+def mark_wall_loads(wall_x: wp.array(dtype=wp.vec3), loads: Loads, marks: wp.array(dtype=int)):
+    """Wall particle b's loads, bit l set where b is of load l's target and inside its region (at
+    its position now: a gate's, at each list build)."""
+    b = wp.tid()
+    x = wall_x[b]
+    mark = int(0)
+    for load in range(loads.target.shape[0]):
+        lo, hi = loads.region_min[load], loads.region_max[load]
+        if loads.wall_body[b] == loads.target[load] and wp.min(x - lo) >= 0.0 and wp.min(hi - x) >= 0.0:
+            mark = mark | (1 << load)
+    marks[b] = mark
 
 
 @wp.func
@@ -317,6 +333,31 @@ def sampling_kernel(terms: Terms, half: bool, with_points: bool, with_loads: boo
         wp.static(sample)(wp.tid(), nbrs, fluid, walls, params, sampling)
 
     return sample_state
+
+
+@wp.func
+def add_folded_loads(i: int, x: wp.vec3, parts: Any, probes: Sampling):
+    """Fluid row i's reactions on each load due, from its wall loop's sums (``parts`` row 1 + l: the
+    wall terms on i of load l's wall particles, m/s²): −m a, and its moment about the origin
+    x_i × F (the wall pair terms act along x_i − x_b, so x_b × F = x_i × F; a pair across a periodic
+    boundary is taken at its image), added in fixed point to the load's slot i mod ``LOAD_SLOTS``
+    of the substep's row."""
+    schedule = probes.schedule
+    row = schedule.state[0]
+    if row < 0:
+        return
+    loads = probes.loads
+    n_loads = loads.target.shape[0]
+    for load in range(n_loads):
+        if load_due(loads, schedule.due, 0, load):
+            f = -loads.particle_mass * wp.vec3(parts[1 + load, 0], parts[1 + load, 1], parts[1 + load, 2])
+            if wp.dot(f, f) > 0.0:
+                moment = wp.cross(x, f)
+                fixed = LoadSum()
+                for c in range(3):
+                    fixed[c] = wp.int64(f[c] * loads.units[0])
+                    fixed[3 + c] = wp.int64(moment[c] * loads.units[1])
+                wp.atomic_add(loads.slots, (row * n_loads + load) * LOAD_SLOTS + i % LOAD_SLOTS, fixed)
 
 
 @wp.func
@@ -501,6 +542,12 @@ class Probes:
         self.gauged = any(p.type == "elevation" for p in probes)
         self.device = wp.get_device(device)
         self.sampling_func = sampling_func(terms, half, bool(points), self.loaded)
+        n_loads = self.loads.target.shape[0]
+        self.foldable = 0 < n_loads <= FOLDED_LOADS  # a scheme's wall loop can sum them
+        self._pass_func = sampling_func(terms, half, bool(points), self.loaded and not self.foldable)
+        self._folding = False
+        with wp.ScopedDevice(device):
+            self.wall_loads = wp.zeros(len(walls.target) if self.foldable else 1, dtype=int)
         self._sample = sampling_kernel(terms, half, bool(points), self.loaded)
         self.stream = wp.Stream(self.device) if self.device.is_cuda else None
         self._forked = False
@@ -548,6 +595,15 @@ class Probes:
         synchronisation)."""
         wp.launch(begin_sampling, len(self.kind), inputs=(sim.clock, self.schedule, self.rows, self.loads))
 
+    def pass_sampling(self, sim) -> tuple[wp.Function, Sampling, int, int, wp.Function]:
+        """The sums for a scheme's pass to run as its first threads (:meth:`threads` of them), and
+        the loads it can sum in its own wall loop instead (at most ``FOLDED_LOADS``, read from
+        ``walls.loads``; 0: none, the sums walk them) with the function that adds a row's to them:
+        (sums, their arrays, their threads, loads, add_folded_loads)."""
+        self._folding = self.foldable
+        loads = self.loads.target.shape[0] if self._folding else 0
+        return self._pass_func, self.view(sim), self.threads(sim), loads, add_folded_loads
+
     def view(self, sim) -> Sampling:
         """What the substep's sums read and write besides the state, and their thread counts."""
         v = Sampling()
@@ -559,13 +615,18 @@ class Probes:
     def threads(self, sim) -> int:
         """The sums' threads, in whole blocks (a pass that runs them first keeps its rows' lanes in
         their warps): the points', then for the loads one a fluid row, as many as there can be rows
-        with wall neighbours (their count is known on the device only; the threads past it return)."""
-        load_threads = sim.state.count if self.loaded else 0
+        with wall neighbours (their count is known on the device only; the threads past it return),
+        none where the scheme sums them in its wall loop."""
+        load_threads = sim.state.count if self.loaded and not self._folding else 0
         return whole_blocks(max(len(self.kind), len(self.points) * POINT_LANES + load_threads))
 
     def lists_built(self, sim) -> None:
-        """After a list build: the fluid rows that have wall neighbours, which the loads walk."""
-        if not self.loaded:
+        """After a list build: the walls' marks, for a scheme that sums the loads in its wall loop,
+        or the fluid rows that have wall neighbours, which the loads walk."""
+        if self.foldable:
+            marks = self.wall_loads
+            wp.launch(mark_wall_loads, len(marks), inputs=(sim.walls.x, self.loads), outputs=(marks,))
+        if not self.loaded or self._folding:
             return
         self.loads.wall_row_count.zero_()
         wp.launch(list_wall_rows, sim.state.count, inputs=(sim.neighbors.view, self.loads))

@@ -202,8 +202,9 @@ class WCSPH:
         if sampling is None:
             kernel, probes, extra = acceleration_kernel(self.terms, True, self.half, lanes), (), 0
         else:
-            sample, view, extra = sampling
-            kernel, probes = acceleration_kernel(self.terms, True, self.half, lanes, sample, Sampling), (view, extra)
+            sample, view, extra, loads, add_loads = sampling
+            kernel = acceleration_kernel(self.terms, True, self.half, lanes, sample, Sampling, loads, add_loads)
+            probes = (view, extra)
         wp.launch(
             kernel,
             extra + lanes * n,
