@@ -449,7 +449,7 @@ class PressureProbe(_Probe):
 class ElevationProbe(_Probe):
     """A wave gauge on the vertical (against gravity) from ``position`` up ``height`` m: the free
     surface's height (m, along the vertical, from ``position``) where the fluid's colour function
-    Σ_j V_j W(x − x_j) falls through ½, sampled every quarter spacing (the lowest such fall: a foot
+    Σ_j V_j W(x − x_j) falls through ½, sampled every half spacing (the lowest such fall: a foot
     on the floor reads the depth); 0 where the gauge is dry, ``height`` where it is under water."""
 
     type: Literal["elevation"]

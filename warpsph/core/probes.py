@@ -61,7 +61,7 @@ PRESSURE, ELEVATION, VELOCITY, FORCE = 0, 1, 2, 3
 KINDS = {"pressure": PRESSURE, "elevation": ELEVATION, "velocity": VELOCITY, "force": FORCE}
 COLUMNS = {"pressure": ("",), "elevation": ("",), "velocity": ("_x", "_y", "_z"),
            "force": ("_x", "_y", "_z", "_mx", "_my", "_mz")}  # fmt: skip
-GAUGE_STEP = 0.25  # a gauge's points, in spacings apart
+GAUGE_STEP = 0.5  # a gauge's points, in spacings apart (at a quarter the tests' tank read 0.17 mm higher, Δx = 10 mm)
 
 PointValues = wp.types.vector(length=5, dtype=float)  # Σ V W, Σ V W p (Pa), Σ V W v (3, m/s)
 PointSums = wp.types.vector(length=5, dtype=wp.int64)  # the same in POINT_UNITS
@@ -186,14 +186,16 @@ def add_point_sums(
     params: SphParams,
     schedule: Schedule,
     probe_of: wp.array(dtype=int),
+    kind: wp.array(dtype=int),
     points: wp.array(dtype=wp.vec3),
     face: wp.array(dtype=float),
     sums: wp.array(dtype=PointSums),
 ):
-    """Thread t's part of Σ V W, Σ V W p and Σ V W v at a point of a probe due (the walk of the last
-    build's cells), ``POINT_LANES`` threads a point: lane l walks the point's lines of cells
-    l // ``LINE_LANES``, then that plus POINT_LANES / LINE_LANES, …, taking every LINE_LANES-th row of
-    each from row l mod LINE_LANES, and adds its part to the row's ``sums`` in ``POINT_UNITS``."""
+    """Thread t's part of Σ V W, Σ V W p and Σ V W v at a point of a probe due (of Σ V W alone at a
+    gauge's, which reads only the colour; the walk of the last build's cells), ``POINT_LANES``
+    threads a point: lane l walks the point's lines of cells l // ``LINE_LANES``, then that plus
+    POINT_LANES / LINE_LANES, …, taking every LINE_LANES-th row of each from row l mod LINE_LANES,
+    and adds its part to the row's ``sums`` in ``POINT_UNITS``."""
     q = t // POINT_LANES
     lane = t - q * POINT_LANES
     line_lane = lane // LINE_LANES
@@ -207,6 +209,7 @@ def add_point_sums(
     lo, count = span(cells, x, h * (1.0 + SKIN) + radius)
     dims = cells.dims
     total = PointValues()
+    colour = kind[k] == ELEVATION
     for yz in range(line_lane, count[1] * count[2], POINT_LANES // LINE_LANES):
         dz = yz // count[1]
         cz = wrapped(lo[2] + dz, dims[2])
@@ -217,8 +220,11 @@ def add_point_sums(
                 r = wp.max(wp.length(separation(nbrs, x, fluid.x[j])) - radius, 0.0)
                 if r < h:
                     w = params.mass / fluid.density[j] * spiky(r, h)
-                    v = fluid.v[j]
-                    total += PointValues(w, w * fluid.pressure[j], w * v[0], w * v[1], w * v[2])
+                    if colour:
+                        total[0] += w
+                    else:
+                        v = fluid.v[j]
+                        total += PointValues(w, w * fluid.pressure[j], w * v[0], w * v[1], w * v[2])
     if total[0] > 0.0:
         fixed = PointSums()
         for c in range(5):
@@ -279,6 +285,7 @@ class Sampling:
     cells: Cells
     schedule: Schedule
     probe_of: wp.array(dtype=int)
+    kind: wp.array(dtype=int)
     points: wp.array(dtype=wp.vec3)
     face: wp.array(dtype=float)
     sums: wp.array(dtype=PointSums)
@@ -308,7 +315,7 @@ def sampling_func(terms: Terms, half: bool, with_points: bool, with_loads: bool)
         point_threads = sampling.point_threads
         if wp.static(with_points):
             if t < point_threads:
-                add_point_sums(t, row, sampling.cells, nbrs, fluid, params, schedule, sampling.probe_of,
+                add_point_sums(t, row, sampling.cells, nbrs, fluid, params, schedule, sampling.probe_of, sampling.kind,
                                sampling.points, sampling.face, sampling.sums)  # fmt: skip
                 return
         if wp.static(with_loads):
@@ -608,6 +615,7 @@ class Probes:
         """What the substep's sums read and write besides the state, and their thread counts."""
         v = Sampling()
         v.cells, v.schedule, v.probe_of, v.points = sim.neighbors.cells.view, self.schedule, self.probe_of, self.points
+        v.kind = self.kind
         v.face, v.sums, v.loads = self.face, self.sums, self.loads
         v.point_threads = len(self.points) * POINT_LANES
         return v
