@@ -28,8 +28,13 @@ on each fluid particle of mass ρ0 Δx³, their reactions on the wall particles 
 (its target's, the container, a gate or an obstacle, inside its region if it names one) and their
 moments about the origin, summed over the fluid in fixed point into ``LOAD_SLOTS`` slots a load,
 then totalled and moved to the probe's point. The probes that name the same target and region
-share one load. (Adding the loads in WCSPH's accelerations pass, which has the wall pairs at
-hand, was measured no faster than this pass beside it: docs/benchmarks.md.)
+share one load. WCSPH sums up to ``FOLDED_LOADS`` of them in its accelerations pass's own wall
+loop, which has the wall terms at hand (each wall particle carries a bit a load, marked at each
+list build, :func:`mark_wall_loads`; the row adds its parts, :func:`add_folded_loads`); DFSPH, and
+a scene of more loads, walk the listed near-wall rows' wall pairs again (:func:`row_loads`).
+Measured (docs/benchmarks.md): a pass's wall loop that only added the loads beside the
+acceleration cost as much as the walk when the walk was a launch of its own (the eighteenth
+session); once the sums ran inside the pass, the fold cost 5 points of a substep less.
 """
 
 from __future__ import annotations
