@@ -10,6 +10,7 @@ block's against its pair's (steadier on a card whose clocks drift).
 
     python -m benchmarks.bench_probes --device cuda:0 --side 100
     python -m benchmarks.bench_probes --device cuda:0 --side 100 --kinds force   # one type alone
+    python -m benchmarks.bench_probes --device cuda:0 --side 100 --kinds         # none: the bench's own bias
 """
 
 from __future__ import annotations
@@ -61,7 +62,13 @@ def main() -> None:
     parser.add_argument("--side", type=int, default=30, help="cube edge in particles (100: 1 M)")
     parser.add_argument("--blocks", type=int, default=4, help="alternating timed blocks a solver")
     parser.add_argument("--chunks", type=int, default=4, help="chunks a block")
-    parser.add_argument("--kinds", nargs="+", default=list(KINDS), choices=KINDS, help="the probe types timed")
+    parser.add_argument(
+        "--kinds",
+        nargs="*",
+        default=list(KINDS),
+        choices=KINDS,
+        help="the probe types timed (none: two runs without probes, A against A)",
+    )
     parser.add_argument("--out", default="outputs/bench", help="folder for bench_probes.json")
     args = parser.parse_args()
     wp.config.log_level = 30

@@ -43,10 +43,15 @@ def main() -> None:
     parser.add_argument("--side", type=int, default=100, help="cube edge in particles")
     parser.add_argument("--substeps", type=int, default=64)
     parser.add_argument("--tension", action="store_true")
-    parser.add_argument("--probes", nargs="+", choices=KINDS, help="bench_probes' probes of these types (20 kHz)")
+    parser.add_argument(
+        "--probes",
+        nargs="*",
+        choices=KINDS,
+        help="bench_probes' box with its probes of these types (20 kHz; none: the box without)",
+    )
     args = parser.parse_args()
     wp.config.log_level = 30
-    if args.probes:
+    if args.probes is not None:
         solver = build_solver(box_scene(args.side, tuple(args.probes), args.device))
     else:
         solver = build_solver(cube_scene(args.side, True, args.tension, args.device))
