@@ -8,6 +8,7 @@ import pytest
 from tests.test_hydrostatic import CONFIG
 from warpsph.cli import main
 from warpsph.core import probes
+from warpsph.core.driver import Simulation
 from warpsph.io.export import read_run_frames
 from warpsph.io.probes_csv import read_probes
 from warpsph.reader import load_scene
@@ -138,6 +139,47 @@ def test_the_loads_summed_in_the_wall_loop_are_those_the_rows_walk(tmp_path, mon
         assert force > 0
         for cols, size in ((slice(first, first + 3), force), (slice(first + 3, first + 6), 0.1 * force)):
             assert np.abs(summed[:, cols] - walked[:, cols]).max() < 1e-6 * size
+
+
+@pytest.mark.parametrize("solver", ["wcsph", "dfsph"])
+def test_each_solver_samples_the_state_each_substep_starts_from(tmp_path, solver):
+    """A probe due every substep samples every substep's start, t = 0 first, one row a substep; a
+    rate's samples fall at the first substep start at or after each k/rate: for DFSPH too, whose
+    sums run after its solve, once the time step has moved the clock on."""
+    probe = ("probes=[{name: u, type: velocity, position: [0.05, 0.06, 0.025], every_substeps: 1},"
+             "{name: p, type: pressure, position: [0.0, 0.03, 0.025], rate: 1000}]")  # fmt: skip
+    sets = ["device=cpu", "time.end_time=0.01", f"physics.solver={solver}", probe]
+    if solver == "dfsph":
+        sets += ["physics.density_diffusion=null", "physics.density=summation"]
+    scene = load_scene(CONFIG, sets)
+    manifest = run_scene(scene, tmp_path, progress=False)
+    columns, rows = read_probes(tmp_path)
+    table = dict(zip(columns, rows.T))
+    times = table["time"]
+    assert times[0] == 0.0 and len(times) == manifest["steps"] and np.all(np.diff(times) > 0.0)
+    rated = times[~np.isnan(table["p"])]
+    k = np.arange(len(rated))
+    assert len(rated) == 10 and np.all(rated >= k / 1000.0 - 1e-12)
+    # each at the first substep start at or after k/rate: the one before it is earlier than k/rate
+    before = np.array([times[times < t].max(initial=-1.0) for t in rated])
+    assert np.all(before < k / 1000.0)
+
+
+def test_the_schedule_run_by_the_density_pass_is_the_one_launched_alone(tmp_path, monkeypatch):
+    """WCSPH's density pass runs the substep's schedule as its first threads where the driver would
+    launch it alone: the same rows to the bit (rates and substep counts, a load due every substep)."""
+    probe = ("probes=[{name: p, type: pressure, position: [0.0, 0.03, 0.025], rate: 400},"
+             "{name: u, type: velocity, position: [0.05, 0.06, 0.025], every_substeps: 3},"
+             "{name: load, type: force, target: walls, position: [0.05, 0.0, 0.025], every_substeps: 1}]")  # fmt: skip
+    scene = load_scene(CONFIG, ["device=cpu", "time.end_time=0.02", probe])
+    tables = {}
+    for folded in (True, False):
+        if not folded:
+            monkeypatch.setattr(Simulation, "scheduling_pass", lambda sim: None)
+        run_scene(scene, tmp_path / str(folded), progress=False)
+        tables[folded] = read_probes(tmp_path / str(folded))[1]
+    assert len(tables[True]) > 20 and np.isfinite(tables[True][:, 1]).sum() >= 8
+    np.testing.assert_array_equal(tables[True], tables[False])
 
 
 def test_a_region_loads_one_wall_the_floor_the_weight_a_side_wall_half_rho_g_h_squared(tank):

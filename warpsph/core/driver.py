@@ -25,7 +25,7 @@ from warpsph.core.integration import integrate_kernel
 from warpsph.core.interfaces import SchemeSetup
 from warpsph.core.neighbors import NeighborSearch, account_move
 from warpsph.core.pairs import WallFields, WallSums
-from warpsph.core.probes import Probes, Sampling
+from warpsph.core.probes import Clocking, Probes, Sampling
 from warpsph.core.state import ParticleState
 from warpsph.core.terms import Terms, make_params, sound_speed, whole_blocks
 from warpsph.device import resolve_device
@@ -228,9 +228,7 @@ class Simulation:
         recording whether they were stale)."""
         if self.walls is not None:
             self.walls.move_gates(self.clock)
-        if self.probes is not None:
-            self.probes.schedule_substep(self)
-            self._sampled = False
+        self._scheduled = self._sampled = False  # the probes' schedule and sums: not yet this substep
         if rebuild is None:
             self.neighbors.account(self.stats, self.clock)
             wp.capture_if(self.neighbors.stale, on_true=self._rebuild)
@@ -238,6 +236,8 @@ class Simulation:
             self.neighbors.account(self.stats, self.clock)  # measures the move for the cadence
             self._rebuild()
         self.scheme.accelerations(self)
+        if self.probes is not None:  # before the time step moves the clock on from the state's time
+            self._schedule()
         if rebuild is False:  # the move is accounted with the time step
             nbrs = self.neighbors
             wp.launch(
@@ -259,6 +259,23 @@ class Simulation:
             outputs=(self.stats,),
         )  # fmt: skip
 
+    def scheduling_pass(self) -> tuple[Clocking, int] | None:
+        """Called by a scheme whose pass runs before the probes' sums (WCSPH's density pass): the
+        substep's schedule for that pass to run as its first threads, as (its arrays, their
+        count), which the driver then does not launch; None without probes, or when it has run."""
+        if self.probes is None or self._scheduled:
+            return None
+        self._scheduled = True
+        return self.probes.clocking()
+
+    def _schedule(self) -> None:
+        """The substep's schedule as a launch of its own, where no pass has run it yet (at the
+        latest after the scheme's accelerations: it reads the substep's start time, which the
+        time step then moves on)."""
+        if not self._scheduled:
+            self.probes.schedule_substep(self)
+            self._scheduled = True
+
     def sampling_pass(self) -> tuple[wp.Function, Sampling, int, int, wp.Function] | None:
         """Called by a scheme whose next pass reads the state the substep started from with its
         pressure known (WCSPH's accelerations): the probes' sums for that pass to run as its first
@@ -267,6 +284,7 @@ class Simulation:
         sampled this substep."""
         if self.probes is None or self._sampled:
             return None
+        self._schedule()
         self._sampled = True
         return self.probes.pass_sampling(self)
 

@@ -10,7 +10,10 @@ model's ``begin_step`` comes first in the scheme's density pass. The scheme call
 state the substep started from (the probes sample it then, in a launch of their own), or, where
 its next pass reads that state, runs the probes' sums as that pass's first threads
 (``sim.sampling_pass()``: WCSPH's accelerations); a scheme that does neither has them sampled
-before the integration.
+before the integration. A scheme's pass that runs before the sums may also run the probes'
+schedule for the substep (which are due, and their row) as its first threads
+(``sim.scheduling_pass()``: WCSPH's density pass); otherwise the driver launches it after the
+scheme's ``accelerations``, before the time step moves the clock on.
 """
 
 from __future__ import annotations

@@ -3,10 +3,12 @@ transducer, a wave gauge or a load cell samples an experiment (``scene.probes``)
 
 A substep samples the state it starts from (positions, velocities, and the pressure the scheme
 computed for them; its time t), so a probe reads what the forces of that substep were computed
-from: at its start a launch, a thread a probe, decides which probes are due (a rate's k/rate s
-passed, or every N substeps) and takes the substep's row of the device buffer; once the scheme
-has the state's pressure, the sums over the points and the loads' fluid rows go into that row's
-sums (:func:`sampling_func`), run by WCSPH as the first threads of its accelerations pass
+from: the schedule, a thread a probe, decides which probes are due (a rate's k/rate s passed, or
+every N substeps) and takes the substep's row of the device buffer (run by WCSPH as the first
+threads of its density pass, ``sim.scheduling_pass()``, else a launch of its own after the
+scheme's accelerations, before the time step moves the clock on, :meth:`Probes.schedule_substep`);
+once the scheme has the state's pressure, the sums over the points and the loads' fluid rows go
+into that row's sums (:func:`sampling_func`), run by WCSPH as the first threads of its accelerations pass
 (``sim.sampling_pass()``: no launch of their own, their blocks dispatched before the rows'), and
 by DFSPH after its solve as a launch of their own (:meth:`Probes.sample`; on a GPU on a stream of
 its own beside the scheme's next passes, which only read what it reads, joined before the
@@ -125,12 +127,11 @@ def load_due(loads: Loads, due: wp.array(dtype=int), first: int, load: int):
     return any_due != 0
 
 
-@wp.kernel(enable_backward=False)
-def begin_sampling(clock: wp.array(dtype=wp.float64), schedule: Schedule, rows: int, loads: Loads):
+@wp.func
+def schedule_probe(k: int, clock: wp.array(dtype=wp.float64), schedule: Schedule, rows: int, loads: Loads):
     """Whether probe k is due at the state's time t (the substep's start, before the time step
     advances the clock); thread 0 takes the substep's row of the buffer (−1 when it is full) and
     clears its loads' totals."""
-    k = wp.tid()
     t = clock[0]
     due = int(0)
     hz = schedule.hz[k]
@@ -156,6 +157,29 @@ def begin_sampling(clock: wp.array(dtype=wp.float64), schedule: Schedule, rows: 
             for load in range(n_loads):
                 loads.totals[row * n_loads + load] = LoadSum()
         schedule.state[0] = row
+
+
+@wp.struct
+class Clocking:
+    """What a scheme's pass needs to run the substep's schedule as its first threads
+    (:func:`schedule_into`)."""
+
+    schedule: Schedule
+    loads: Loads
+    rows: int
+
+
+@wp.func
+def schedule_into(t: int, clock: wp.array(dtype=wp.float64), clocking: Clocking):
+    """Thread t of a pass that runs the substep's schedule first: probe t's (:func:`schedule_probe`)."""
+    if t < clocking.schedule.due.shape[0]:
+        schedule_probe(t, clock, clocking.schedule, clocking.rows, clocking.loads)
+
+
+@wp.kernel(enable_backward=False)
+def begin_sampling(clock: wp.array(dtype=wp.float64), schedule: Schedule, rows: int, loads: Loads):
+    """The substep's schedule as a launch of its own, a thread a probe (:func:`schedule_probe`)."""
+    schedule_probe(wp.tid(), clock, schedule, rows, loads)
 
 
 @wp.kernel(enable_backward=False)
@@ -603,9 +627,16 @@ class Probes:
         return (s.next_time, s.ticks, s.state)
 
     def schedule_substep(self, sim) -> None:
-        """Decide at the substep's start which probes are due, and take its row (no host
-        synchronisation)."""
+        """Decide which probes are due at the substep's start, and take its row, as a launch of its
+        own (no host synchronisation)."""
         wp.launch(begin_sampling, len(self.kind), inputs=(sim.clock, self.schedule, self.rows, self.loads))
+
+    def clocking(self) -> tuple[Clocking, int]:
+        """The schedule for a scheme's pass to run as its first threads (:func:`schedule_into`), and
+        their count, in whole blocks."""
+        c = Clocking()
+        c.schedule, c.loads, c.rows = self.schedule, self.loads, self.rows
+        return c, whole_blocks(len(self.kind))
 
     def pass_sampling(self, sim) -> tuple[wp.Function, Sampling, int, int, wp.Function]:
         """The sums for a scheme's pass to run as its first threads (:meth:`threads` of them), and

@@ -27,7 +27,7 @@ from warpsph.core.pairs import (
     wall_gather,
     wall_sum,
 )
-from warpsph.core.probes import Sampling
+from warpsph.core.probes import Clocking, Sampling, schedule_into
 from warpsph.core.terms import SphParams, Terms, ramped_gravity
 from warpsph.forces.pressure import linear_pressure, tait_pressure
 from warpsph.kernels import density_rate_share, spiky, spiky_gradient_at
@@ -36,7 +36,7 @@ CONTINUITY_FLOOR = 0.9  # × ρ0: the continuity density's floor, ten times the 
 
 
 @functools.cache
-def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
+def density_kernel(terms: Terms, half: bool, lanes: int = 1, scheduled: bool = False) -> wp.Kernel:
     """ρ_i of every fluid particle, then p_i from the EOS (Pa), then what the boundary model gathers
     from it (Adami 2012: p_i's share of the pressure of each wall particle within h, eq. 27, gravity
     ramped as the fluid feels it).
@@ -55,6 +55,8 @@ def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
     ``half`` (pairs listed once, threads run in order): ``shares`` starts zeroed and collects the
     pair shares of earlier rows (each share is the same from both sides).
     ``lanes`` threads share a row (:func:`~warpsph.core.neighbors.row_of_thread`).
+    ``scheduled``: the pass's first ``probe_threads`` threads run the probes' schedule for the
+    substep (:func:`warpsph.core.probes.schedule_into`), which then needs no launch of its own.
     """
     tait, clamp, summation = terms.tait, terms.clamp_negative_pressure, terms.summation
     model = registry.boundary(terms.boundary) if terms.boundary else None
@@ -112,8 +114,9 @@ def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
     gathers = model is not None and model.pressure_share is not None
     scatter = wall_sum(wall_gather(), model.pressure_share, half, lanes, scatter=True) if gathers else None
 
-    @wp.kernel(enable_backward=False, module="unique")
-    def density_and_pressure(
+    @wp.func
+    def row_density(
+        t: int,
         nbrs: Neighbors,
         fluid: FluidFields,
         walls: WallFields,
@@ -123,7 +126,7 @@ def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
         density: wp.array(dtype=float),
         pressure: wp.array(dtype=float),
     ):
-        i, lane = row_of_thread(wp.tid(), lanes)
+        i, lane = row_of_thread(t, lanes)
         own = wp.static(fluid_gather(*reads))(fluid, i)
         if wp.static(hydrostatic):
             own.body = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
@@ -156,7 +159,43 @@ def density_kernel(terms: Terms, half: bool, lanes: int = 1) -> wp.Kernel:
             own.body = ramped_gravity(params.gravity, params.gravity_ramp_time, float(clock[0]))
             wp.static(scatter)(nbrs, i, lane, own, walls, params, WallSums(), WallSums(), walls.sums)
 
-    return density_and_pressure
+    if not scheduled:
+
+        @wp.kernel(enable_backward=False, module="unique")
+        def density_and_pressure(
+            nbrs: Neighbors,
+            fluid: FluidFields,
+            walls: WallFields,
+            params: SphParams,
+            clock: wp.array(dtype=wp.float64),
+            shares: wp.array(dtype=float),
+            density: wp.array(dtype=float),
+            pressure: wp.array(dtype=float),
+        ):
+            row_density(wp.tid(), nbrs, fluid, walls, params, clock, shares, density, pressure)
+
+        return density_and_pressure
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def scheduled_density_and_pressure(
+        nbrs: Neighbors,
+        fluid: FluidFields,
+        walls: WallFields,
+        params: SphParams,
+        clock: wp.array(dtype=wp.float64),
+        shares: wp.array(dtype=float),
+        clocking: Clocking,
+        probe_threads: int,
+        density: wp.array(dtype=float),
+        pressure: wp.array(dtype=float),
+    ):
+        t = wp.tid()
+        if t < probe_threads:
+            schedule_into(t, clock, clocking)
+            return
+        row_density(t - probe_threads, nbrs, fluid, walls, params, clock, shares, density, pressure)
+
+    return scheduled_density_and_pressure
 
 
 class WCSPH:
@@ -189,10 +228,11 @@ class WCSPH:
             if st.normal is not None:
                 st.normal.zero_()
         fluid = st.fields()
+        schedule = sim.scheduling_pass() or ()  # the probes' schedule and its threads, run first
         wp.launch(
-            density_kernel(self.terms, self.half, density_lanes),
-            density_lanes * n,
-            inputs=(nbrs, fluid, sim.wall_fields, sim.params, sim.clock, self.shares),
+            density_kernel(self.terms, self.half, density_lanes, bool(schedule)),
+            (schedule[1] if schedule else 0) + density_lanes * n,
+            inputs=(nbrs, fluid, sim.wall_fields, sim.params, sim.clock, self.shares, *schedule),
             outputs=(st.density, st.pressure),
         )
         if self.terms.surface_tension:
