@@ -143,6 +143,26 @@ READER = {
         ["probes=[{name: a, type: velocity, position: [0, 0, 0]}, {name: a, type: velocity, position: [0, 0, 0]}]"],
         "probes: the name 'a' is given twice",
     ),
+    "probes: a column two probes make": (
+        TANK,
+        ["probes=[{name: a_x, type: pressure, position: [0, 0, 0]}, {name: a, type: velocity, position: [0, 0, 0]}]"],
+        "probes.1.name: 'a' makes the column 'a_x', made by probes.0 (a_x) too; rename it",
+    ),
+    "probes: the times' column": (
+        TANK,
+        ["probes=[{name: time, type: pressure, position: [0, 0, 0]}]"],
+        "probes.0.name: 'time' makes the column 'time', probes.csv's column of the samples' times",
+    ),
+    "probes: a transducer beyond the container's reach": (
+        TANK,
+        ["probes=[{name: a, type: pressure, position: [0.0, 30.0, 0.025]}]"],
+        "probes.0.position: a at [0.0, 30.0, 0.025] is farther than h = 0.02 m outside the container",
+    ),
+    "probes: a gauge that never meets the container": (
+        TANK,
+        ["probes=[{name: g, type: elevation, position: [0.05, -1.0, 0.025], height: 0.5}]"],
+        "probes.0.position: g from [0.05, -1.0, 0.025] up 0.5 m is farther than h",
+    ),
     "probes: a gate that is not there": (
         TANK,
         ["probes=[{name: a, type: force, target: 'gate:3', position: [0, 0, 0]}]"],

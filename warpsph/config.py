@@ -11,7 +11,7 @@ import hashlib
 import json
 import math
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
@@ -421,6 +421,12 @@ class _Probe(_Model):
     the first substep that starts at or after each k/rate s."""
     every_substeps: Annotated[int, Field(ge=1, le=1_000_000)] | None = None
     """A sample every this many substeps instead of at a rate."""
+    suffixes: ClassVar[tuple[str, ...]] = ("",)  # its columns: the name and each of these
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Its columns in ``probes.csv``."""
+        return tuple(self.name + suffix for suffix in self.suffixes)
 
     @model_validator(mode="after")
     def _one_clock(self) -> _Probe:
@@ -464,6 +470,7 @@ class VelocityProbe(_Probe):
 
     type: Literal["velocity"]
     """A velocity probe."""
+    suffixes: ClassVar[tuple[str, ...]] = ("_x", "_y", "_z")
 
 
 class WallRegion(_Model):
@@ -488,6 +495,7 @@ class ForceProbe(_Probe):
 
     type: Literal["force"]
     """A load cell."""
+    suffixes: ClassVar[tuple[str, ...]] = ("_x", "_y", "_z", "_mx", "_my", "_mz")
     target: Annotated[str, Field(pattern=r"^(walls|gate:[0-9]{1,4}|obstacle:[0-9]{1,4})$")]
     """``walls`` (the container), ``gate:N`` (the N-th gate) or ``obstacle:N`` (the N-th obstacle)."""
     region: WallRegion | None = None
@@ -765,6 +773,18 @@ class Scene(_Model):
         twice = sorted({n for n in names if names.count(n) > 1})
         if twice:
             raise ValueError(f"probes: the name {twice[0]!r} is given twice; give each probe a name of its own")
+        made: dict[str, int] = {}  # column: the probe that makes it
+        for k, probe in enumerate(self.probes):
+            for column in probe.columns:
+                if column == "time" or column in made:
+                    j = made.get(column)
+                    clash = (
+                        "probes.csv's column of the samples' times"
+                        if j is None
+                        else f"made by probes.{j} ({names[j]}) too"
+                    )
+                    raise ValueError(f"probes.{k}.name: {probe.name!r} makes the column {column!r}, {clash}; rename it")
+                made[column] = k
         for k, probe in enumerate(self.probes):
             if probe.type == "force":
                 if self.container is None:

@@ -7,7 +7,7 @@ the clock can reach the end time (frames, and substeps at the longest step the s
 float32 positions resolve the spacing where the scene lies; particles (fluid, walls, emitter
 reserves) fit the device's and the host's free memory, estimated from the geometry alone; then
 the fluid is sampled: every block holds particles and lies inside the container, every emitter's
-nozzle too; the frames fit the output folder's free disk; the output folder may be written in
+nozzle too, and every probe's points within h of it; the frames fit the output folder's free disk; the output folder may be written in
 the run's mode (:mod:`warpsph.paths`); off-screen rendering works where the scene renders. Each
 refusal is one line naming the key, the value and the fix (:class:`ConfigError`, exit 2)."""
 
@@ -356,6 +356,29 @@ class Plan:
         )
 
 
+def check_probe_reach(scene: Scene, bounds: tuple[np.ndarray, np.ndarray]) -> None:
+    """Refuse a probe whose points all lie farther than h outside the container's box (``bounds``,
+    m), where no fluid can ever be within its reach: a transducer or a velocity probe at its
+    position, a gauge anywhere on its line (a load's position is only the point its moment is
+    taken about)."""
+    from warpsph.core.probes import vertical
+
+    h, up = scene.particles.support_radius, vertical(scene.physics.gravity)
+    lo, hi = np.asarray(bounds[0], dtype=float), np.asarray(bounds[1], dtype=float)
+    for k, p in enumerate(scene.probes):
+        if p.type == "force":
+            continue
+        start = np.asarray(p.position, dtype=float)
+        end = start + (p.height * up if p.type == "elevation" else 0.0)
+        if np.any(np.maximum(start, end) < lo - h) or np.any(np.minimum(start, end) > hi + h):
+            where = f"from {list(p.position)} up {p.height:g} m" if p.type == "elevation" else f"at {list(p.position)}"
+            raise ConfigError(
+                f"probes.{k}.position: {p.name} {where} is farther than h = {h:g} m outside the container "
+                f"({np.round(lo, 6).tolist()} to {np.round(hi, 6).tolist()} m), where no fluid reaches it; "
+                "place it inside (metres, scene axes)"
+            )
+
+
 def preflight(
     scene: Scene, out_dir: Path | None, device: str | None = None, mode: paths.Mode = "new",
     low_disk_ok: bool = False,
@@ -381,6 +404,8 @@ def preflight(
     check_nozzles(scene)
     est = check_memory(scene, float(target.free_memory), target.name, None if target.is_cpu else host_free_bytes())
     check_surface_grid(scene, container, target.is_cuda)
+    if container is not None:
+        check_probe_reach(scene, container.bounds())
     fluid = sample_fluid(scene, container)
     amounts = fluid_amounts(scene, fluid)
     warnings, saved = [line for line in (amount_warning(amounts),) if line], None

@@ -66,8 +66,6 @@ from warpsph.kernels import spiky
 
 PRESSURE, ELEVATION, VELOCITY, FORCE = 0, 1, 2, 3
 KINDS = {"pressure": PRESSURE, "elevation": ELEVATION, "velocity": VELOCITY, "force": FORCE}
-COLUMNS = {"pressure": ("",), "elevation": ("",), "velocity": ("_x", "_y", "_z"),
-           "force": ("_x", "_y", "_z", "_mx", "_my", "_mz")}  # fmt: skip
 GAUGE_STEP = 0.5  # a gauge's points, in spacings apart (at a quarter the tests' tank read 0.17 mm higher, Δx = 10 mm)
 
 PointValues = wp.types.vector(length=5, dtype=float)  # Σ V W, Σ V W p (Pa), Σ V W v (3, m/s)
@@ -507,6 +505,12 @@ def finish_sampling(
         sums[p0 + q] = PointSums()
 
 
+def vertical(gravity) -> np.ndarray:
+    """A gauge's direction, against gravity (+y without gravity)."""
+    g = np.asarray(gravity, dtype=float)
+    return -g / float(np.linalg.norm(g)) if np.any(g) else np.array([0.0, 1.0, 0.0])
+
+
 class Probes:
     """The scene's probes on the device: their points, schedule and buffer of rows."""
 
@@ -517,15 +521,14 @@ class Probes:
         wall_target = walls.target if walls is not None else None
         self.rows = rows
         self.particle_mass = scene.physics.rest_density * dx**3
-        g = np.asarray(scene.physics.gravity, dtype=float)
-        up = -g / max(float(np.linalg.norm(g)), 1e-30) if np.any(g) else np.array([0.0, 1.0, 0.0])
-        self.names: list[str] = [p.name + suffix for p in probes for suffix in COLUMNS[p.type]]
+        up = vertical(scene.physics.gravity)
+        self.names: list[str] = [column for p in probes for column in p.columns]
         kind, column, first, count, step, points, probe_of = [], [], [], [], [], [], []
         col = 0
         for k, p in enumerate(probes):
             kind.append(KINDS[p.type])
             column.append(col)
-            col += len(COLUMNS[p.type])
+            col += len(p.columns)
             first.append(len(points))
             if p.type == "elevation":
                 spacing = GAUGE_STEP * dx
@@ -550,7 +553,7 @@ class Probes:
         with wp.ScopedDevice(device):
             self.kind = wp.array(kind, dtype=int)
             self.column = wp.array(column, dtype=int)
-            self.width = wp.array([len(COLUMNS[p.type]) for p in probes], dtype=int)
+            self.width = wp.array([len(p.columns) for p in probes], dtype=int)
             self.first_point = wp.array(first, dtype=int)
             self.point_count = wp.array(count, dtype=int)
             self.step = wp.array(step, dtype=float)
