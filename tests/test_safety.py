@@ -163,6 +163,14 @@ READER = {
         ["probes=[{name: g, type: elevation, position: [0.05, -1.0, 0.025], height: 0.5}]"],
         "probes.0.position: g from [0.05, -1.0, 0.025] up 0.5 m is farther than h",
     ),
+    "probes: a load's region with none of its target's walls": (
+        TANK,
+        [
+            "probes=[{name: a, type: force, target: walls, position: [0, 0, 0],"
+            " region: {min: [0.04, 0.04, 0.01], max: [0.06, 0.06, 0.02]}}]"
+        ],  # fmt: skip
+        "probes.0.region: holds no wall particle of walls; move or widen it",
+    ),
     "probes: a gate that is not there": (
         TANK,
         ["probes=[{name: a, type: force, target: 'gate:3', position: [0, 0, 0]}]"],

@@ -7,7 +7,8 @@ the clock can reach the end time (frames, and substeps at the longest step the s
 float32 positions resolve the spacing where the scene lies; particles (fluid, walls, emitter
 reserves) fit the device's and the host's free memory, estimated from the geometry alone; then
 the fluid is sampled: every block holds particles and lies inside the container, every emitter's
-nozzle too, and every probe's points within h of it; the frames fit the output folder's free disk; the output folder may be written in
+nozzle too, every probe's points lie within h of it and every load's region holds wall particles
+of its target; the frames fit the output folder's free disk; the output folder may be written in
 the run's mode (:mod:`warpsph.paths`); off-screen rendering works where the scene renders. Each
 refusal is one line naming the key, the value and the fix (:class:`ConfigError`, exit 2)."""
 
@@ -379,6 +380,24 @@ def check_probe_reach(scene: Scene, bounds: tuple[np.ndarray, np.ndarray]) -> No
             )
 
 
+def check_load_regions(scene: Scene, container: ContainerGeometry) -> None:
+    """Refuse a force probe whose region holds none of its target's wall particles (the gates' at
+    rest), so it would read 0 whatever the flow."""
+    regions = [(k, p) for k, p in enumerate(scene.probes) if p.type == "force" and p.region is not None]
+    if not regions:
+        return
+    from warpsph.core.boundaries import body_index, wall_bodies
+
+    bodies, labels = wall_bodies(scene, container)
+    for k, p in regions:
+        x = bodies[labels.index(body_index(scene, p.target))]
+        if not np.all((x >= p.region.min) & (x <= p.region.max), axis=1).any():
+            raise ConfigError(
+                f"probes.{k}.region: holds no wall particle of {p.target}; move or widen it to take in the wall "
+                "it is meant to load"
+            )
+
+
 def preflight(
     scene: Scene, out_dir: Path | None, device: str | None = None, mode: paths.Mode = "new",
     low_disk_ok: bool = False,
@@ -406,6 +425,7 @@ def preflight(
     check_surface_grid(scene, container, target.is_cuda)
     if container is not None:
         check_probe_reach(scene, container.bounds())
+        check_load_regions(scene, container)
     fluid = sample_fluid(scene, container)
     amounts = fluid_amounts(scene, fluid)
     warnings, saved = [line for line in (amount_warning(amounts),) if line], None

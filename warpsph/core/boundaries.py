@@ -147,6 +147,19 @@ class Gates:
         )
 
 
+def wall_bodies(scene: Scene, container: ContainerGeometry) -> tuple[list[np.ndarray], list[int]]:
+    """The wall particles' positions (m) of each body, the container's, its obstacles' and its
+    gates' (at rest), and each body's index (:func:`body_index`)."""
+    spacing, h = scene.particles.spacing, scene.particles.support_radius
+    thickness = math.ceil(h / spacing) * spacing
+    bodies = [container.sample_walls(spacing, h)]
+    bodies += [obstacle_shell(o, spacing, thickness) for o in scene.obstacles]
+    bodies += [box_lattice(g.min, g.max, spacing) for g in scene.gates]
+    labels = [0] + [body_index(scene, f"obstacle:{o}") for o in range(len(scene.obstacles))]
+    labels += [body_index(scene, f"gate:{g}") for g in range(len(scene.gates))]
+    return bodies, labels
+
+
 def body_index(scene: Scene, target: str) -> int:
     """The wall body a force probe's ``target`` names: 0 the container (``walls``), 1 + g the g-th
     gate (``gate:g``), 1 + (the gates) + o the o-th obstacle (``obstacle:o``)."""
@@ -168,14 +181,9 @@ class Walls:
         self.thickness = math.ceil(h / spacing) * spacing
         # which body each wall particle belongs to (loads, :func:`body_index`); the moving ones
         # (gates) after the container's and the obstacles'
-        bodies = [container.sample_walls(spacing, h)]
-        bodies += [obstacle_shell(o, spacing, self.thickness) for o in scene.obstacles]
-        labels = [0] + [body_index(scene, f"obstacle:{o}") for o in range(len(scene.obstacles))]
-        self.gates = Gates.from_scene(scene, first=sum(len(b) for b in bodies)) if scene.gates else None
-        if self.gates is not None:
-            sizes = [len(box_lattice(g.min, g.max, spacing)) for g in scene.gates]
-            bodies += np.split(self.gates.origin.numpy(), np.cumsum(sizes)[:-1])
-            labels += [body_index(scene, f"gate:{g}") for g in range(len(sizes))]
+        bodies, labels = wall_bodies(scene, container)
+        fixed = sum(len(b) for b in bodies[: 1 + len(scene.obstacles)])
+        self.gates = Gates.from_scene(scene, first=fixed) if scene.gates else None
         self.target = np.repeat(labels, [len(b) for b in bodies]).astype(np.int32)
         points = np.concatenate(bodies)
         with wp.ScopedDevice(device):

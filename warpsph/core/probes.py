@@ -61,7 +61,6 @@ from warpsph.core.neighbors import (
 )
 from warpsph.core.pairs import FluidFields, WallFields, fluid_gather, wall_gather
 from warpsph.core.terms import SphParams, Terms, whole_blocks
-from warpsph.errors import ConfigError
 from warpsph.kernels import spiky
 
 PRESSURE, ELEVATION, VELOCITY, FORCE = 0, 1, 2, 3
@@ -518,7 +517,6 @@ class Probes:
         """``walls``: the scene's :class:`warpsph.core.boundaries.Walls`, or None without a container;
         ``rows``: the buffer's; ``capacity``: the fluid particles'."""
         probes, dx = scene.probes, scene.particles.spacing
-        wall_target = walls.target if walls is not None else None
         self.rows = rows
         self.particle_mass = scene.physics.rest_density * dx**3
         up = vertical(scene.physics.gravity)
@@ -543,13 +541,6 @@ class Probes:
             count.append(len(points) - first[-1])
             probe_of += [k] * count[-1]
         targets = [body_index(scene, p.target) if p.type == "force" else 0 for p in probes]
-        wall_x = walls.x.numpy() if any(getattr(p, "region", None) for p in probes) else None
-        for k, p in enumerate(probes):
-            if p.type == "force" and p.region is not None:
-                x = wall_x[wall_target == targets[k]]
-                if not np.all((x >= p.region.min) & (x <= p.region.max), axis=1).any():
-                    raise ConfigError(f"probes.{k}.region: holds no wall particle of {p.target}; "
-                                      "move or widen it to take in the wall it is meant to load")  # fmt: skip
         with wp.ScopedDevice(device):
             self.kind = wp.array(kind, dtype=int)
             self.column = wp.array(column, dtype=int)
