@@ -123,3 +123,33 @@ def check_same_run(one: dict, several: dict, sim) -> None:
     largest = np.abs(one["velocity"]).max()
     assert largest > 1e-3  # the walls and the surface push: not a fluid at rest
     np.testing.assert_allclose(several["velocity"], one["velocity"], rtol=0, atol=2e-3 * largest)
+
+
+@pytest.mark.parametrize("solver", ["wcsph", "dfsph"])
+def test_the_probes_read_the_same_at_four_threads_a_row(solver, monkeypatch):
+    """The probes through the driver at four threads a row against one (WCSPH sums the loads in its
+    accelerations pass's wall loop, each lane a part of a row's wall pairs, then adds the lanes'
+    parts; DFSPH walks them): the same rows, the loads and the point values to 1 % of each column's
+    largest (the reordered sums of three substeps move the state by 2e-3 of it, above; a lane's
+    wall pairs dropped from a load would move it by three quarters)."""
+    probes = [
+        {"name": "walls", "type": "force", "target": "walls", "position": [0.1, 0.0, 0.1], "every_substeps": 1},
+        {"name": "floor", "type": "force", "target": "walls", "position": [0.0, 0.0, 0.0], "every_substeps": 1,
+         "region": {"min": [-1.0, -1.0, -1.0], "max": [1.0, 0.0, 1.0]}},
+        {"name": "p", "type": "pressure", "position": [0.0, 0.05, 0.06], "every_substeps": 1},
+        {"name": "g", "type": "elevation", "position": [0.08, 0.0, 0.06], "height": 0.35, "every_substeps": 1},
+    ]  # fmt: skip
+    rows = {}
+    for rows_per_sm in (0, 10**6):
+        monkeypatch.setattr(neighbors, "SMALL_COUNT_ROWS_PER_SM", rows_per_sm)
+        data = scene(solver).model_dump(mode="json")
+        sim = build_solver(scene_from_dict({**data, "probes": probes}))
+        assert sim.neighbors.lanes(sim.count) == (neighbors.SMALL_COUNT_LANES if rows_per_sm else 1)
+        for _ in range(3):
+            sim.substep(1.0)
+        rows[rows_per_sm] = np.concatenate([values for _, values in sim.probe_rows])
+    one, four = rows[0], rows[10**6]
+    assert one.shape == four.shape == (3, len(sim.probes.names))
+    largest = np.abs(one).max(axis=0)
+    assert largest[sim.probes.names.index("walls_y")] > 0.0  # the walls carry the fluid
+    np.testing.assert_allclose(four, one, rtol=0, atol=1e-2 * largest + 1e-12)
