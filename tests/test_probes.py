@@ -9,8 +9,10 @@ from tests.test_hydrostatic import CONFIG
 from warpsph.cli import main
 from warpsph.core import probes
 from warpsph.core.driver import Simulation
+from warpsph.errors import ConfigError
 from warpsph.io.export import read_run_frames
 from warpsph.io.probes_csv import read_probes
+from warpsph.preflight import preflight
 from warpsph.reader import load_scene
 from warpsph.run import run_scene
 
@@ -227,3 +229,19 @@ def test_plot_draws_every_probe_of_a_run(tank, tmp_path):
     names = ("floor", "floor_gauge", "gauge", "left", "load", "p3", "p6", "p9", "u")
     assert drawn == [f"{name}.png" for name in names]
     assert all((tmp_path / "plots" / name).stat().st_size > 5000 for name in drawn)
+
+
+def test_the_preflight_follows_a_gauge_up_against_gravity():
+    """A gauge's line runs against gravity, and the preflight refuses one that never comes within h
+    of the container only along that line: with gravity along −z, a gauge whose foot is 0.1 m below
+    the tank in z reaches into it when 0.2 m tall, not when 0.05 m; with gravity along −y the same
+    foot lies beside the tank whatever the height."""
+    for gravity, height, reaches in (("[0, 0, -9.81]", 0.2, True), ("[0, 0, -9.81]", 0.05, False),
+                                     ("[0, -9.81, 0]", 0.2, False)):  # fmt: skip
+        probe = f"probes=[{{name: g, type: elevation, position: [0.05, 0.1, -0.1], height: {height}}}]"
+        scene = load_scene(CONFIG, ["device=cpu", f"physics.gravity={gravity}", probe])
+        if reaches:
+            preflight(scene, None)
+        else:
+            with pytest.raises(ConfigError, match="probes.0.position: g from"):
+                preflight(scene, None)
