@@ -78,3 +78,63 @@ vary: {{particles.spacing: [0.01, 0.005], container.max: [[0.4, 0.2, 0.02]]}}
     )
     with pytest.raises(ConfigError, match="vary: every list must have the same length"):
         load_study(study)
+
+
+PROBE_STUDY = """name: probe
+scene: {scene}
+metric: probe
+probe: {{column: {column}, reference: {reference}, window: [0.3, 0.6]}}
+set: {{time.end_time: 0.6, fluid_blocks.0.hydrostatic: true, physics.gravity_ramp_time: 0.0,
+      probes: [{{name: p3, type: pressure, position: [0.0, 0.03, 0.025], rate: 200}}]}}
+vary: {{particles.spacing: [0.01]}}
+"""
+
+
+def test_a_probe_study_measures_its_runs_against_a_reference_curve(tmp_path):
+    """``metric: probe``: a probe column of each run against a curve from a CSV file, both reduced
+    over the window the same way. The tank's side-wall transducer at 3 cm against ρ0 g (H − y): its
+    mean over 0.3–0.6 s within 5 % (docs/probes.md: +3.5 % at this spacing)."""
+    (tmp_path / "analytic.csv").write_text("# rho0 g (H - y), H = 0.12 m, y = 0.03 m\ntime,p\n0.0,882.9\n1.0,882.9\n")
+    study = write(tmp_path, PROBE_STUDY.format(scene=ROOT / "configs" / "hydrostatic.yaml", column="p3",
+                                               reference="analytic.csv"))  # fmt: skip
+    (row,) = run_study(study, tmp_path / "out")
+    assert row["metric"] == "probe_error" and row["reference_mean"] == pytest.approx(882.9)
+    assert 0 < row["error"] < 0.05 and row["probe_mean"] == pytest.approx(882.9 * (1 + row["error"]), rel=0.1)
+    assert (tmp_path / "out" / "probe" / "p3.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    ("column", "reference", "says"),
+    [
+        ("p4", "analytic.csv", "probe.column: 'p4' is not a column of the scene's probes (p3)"),
+        ("p3", "missing.csv", "missing.csv: not a CSV of time and value"),
+        ("p3", "backwards.csv", "backwards.csv: needs two or more finite rows, times increasing"),
+    ],
+)
+def test_a_probe_study_refuses_what_it_cannot_measure_by(tmp_path, column, reference, says):
+    from warpsph.errors import ConfigError
+    from warpsph.studies.accuracy import study_specs
+
+    (tmp_path / "analytic.csv").write_text("time,p\n0.0,882.9\n1.0,882.9\n")
+    (tmp_path / "backwards.csv").write_text("1.0,882.9\n0.0,882.9\n")
+    study = write(tmp_path, PROBE_STUDY.format(scene=ROOT / "configs" / "hydrostatic.yaml", column=column,
+                                               reference=reference))  # fmt: skip
+    with pytest.raises(ConfigError, match=says.replace("(", r"\(").replace(")", r"\)")):
+        study_specs(study, tmp_path / "out")
+
+
+@pytest.mark.parametrize(
+    ("change", "says"),
+    [
+        (("window: [0.3, 0.6]", "window: [0.3, 0.7]"), "probe.window: ends at 0.7 s, after the runs' end time 0.6 s"),
+        (("metric: probe\n", "metric: hydrostatic\n"), "probe: give it with metric: probe"),
+    ],
+)
+def test_a_probe_study_refuses_a_window_past_its_runs_and_a_probe_without_its_metric(tmp_path, change, says):
+    from warpsph.errors import ConfigError
+    from warpsph.studies.accuracy import study_specs
+
+    (tmp_path / "analytic.csv").write_text("time,p\n0.0,882.9\n1.0,882.9\n")
+    text = PROBE_STUDY.format(scene=ROOT / "configs" / "hydrostatic.yaml", column="p3", reference="analytic.csv")
+    with pytest.raises(ConfigError, match=says):
+        study_specs(write(tmp_path, text.replace(*change)), tmp_path / "out")

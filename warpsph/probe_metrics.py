@@ -5,6 +5,7 @@ against the experiment's own curve reduced the same way."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -15,7 +16,8 @@ from warpsph.reference import lobovsky_peak, lobovsky_pressure
 LOBOVSKY_SENSORS = (1, 3, 4)
 IMPACT = (2.0, 3.0)  # T = t √(g/H): the first wave's impact on the downstream wall
 PLATEAU = (3.0, 5.5)  # T: the quasi-steady run-up after it, before the reflected wave returns
-GRID = 0.002  # T: the step both curves are resampled at for the window means and integrals
+GRID = 0.002  # the step both curves are resampled at for the window means and integrals (at most 1/500 of the window)
+REDUCTIONS = ("mean", "peak", "integral")  # a probe metric's reductions of a curve over its window
 
 
 def probe_series(columns: list[str], values: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -36,7 +38,8 @@ def window_integral(t: np.ndarray, v: np.ndarray, window: tuple[float, float]) -
     """∫ v dt over ``window``, the curve linear between its points (NaN where it does not span it)."""
     if len(t) < 2 or t[0] > window[0] or t[-1] < window[1]:
         return math.nan
-    grid = np.arange(window[0], window[1] + 0.5 * GRID, GRID)
+    step = min(GRID, (window[1] - window[0]) / 500)
+    grid = np.arange(window[0], window[1] + 0.5 * step, step)
     y = np.interp(grid, t, v)
     return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(grid)))
 
@@ -48,6 +51,55 @@ def window_peak(t: np.ndarray, v: np.ndarray, window: tuple[float, float]) -> tu
         return math.nan, math.nan
     k = int(np.argmax(np.where(inside, v, -np.inf)))
     return float(v[k]), float(t[k])
+
+
+def reduce_curve(t: np.ndarray, v: np.ndarray, window: tuple[float, float], reduce: str) -> float:
+    """One of ``REDUCTIONS`` of a curve over ``window``: its time mean, its largest value, or ∫ v dt."""
+    if reduce == "peak":
+        return window_peak(t, v, window)[0]
+    return window_integral(t, v, window) if reduce == "integral" else window_mean(t, v, window)
+
+
+def read_reference_curve(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """A reference curve from a CSV file: time (s) and value (SI) in its first two columns, lines
+    starting with ``#`` (its source) and a first line of names skipped, times increasing."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+        lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
+        if lines and not _numeric(lines[0].split(",")[0]):
+            lines = lines[1:]  # a header of names
+        data = np.array([[float(x) for x in ln.split(",")[:2]] for ln in lines], dtype=float).reshape(-1, 2)
+    except (OSError, UnicodeDecodeError, ValueError, IndexError) as err:
+        raise ConfigError(
+            f"probe.reference: {path}: not a CSV of time and value ({err}); write 'time,value' rows"
+        ) from None
+    if len(data) < 2 or not np.all(np.isfinite(data)) or np.any(np.diff(data[:, 0]) <= 0):
+        raise ConfigError(f"probe.reference: {path}: needs two or more finite rows, times increasing")
+    return data[:, 0], data[:, 1]
+
+
+def _numeric(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def probe_against_reference(
+    columns: list[str], values: np.ndarray, column: str, reference: tuple[np.ndarray, np.ndarray],
+    window: tuple[float, float], reduce: str,
+) -> dict[str, float | tuple]:  # fmt: skip
+    """A probe column of a run against a reference curve (an experiment's, an analytic solution's),
+    each reduced over ``window`` (s) the same way (:func:`reduce_curve`): ``probe_error`` is their
+    relative difference |ours / theirs − 1| (infinite where the run's samples do not span the
+    window); ``_probe`` the run's curve, for the plot."""
+    t, v = probe_series(columns, values, column)
+    if len(t) > 1 and t[-1] < window[1] <= t[-1] + 1.5 * float(np.median(np.diff(t))):
+        window = (window[0], float(t[-1]))  # a window to the run's end: to its last sample, for both
+    ours, theirs = reduce_curve(t, v, window, reduce), reduce_curve(*reference, window, reduce)
+    error = abs(ours / theirs - 1.0) if theirs != 0.0 and math.isfinite(ours) else math.inf
+    return {"probe_error": error, f"probe_{reduce}": ours, f"reference_{reduce}": theirs, "_probe": (t, v)}
 
 
 def lobovsky_check(scene: Scene) -> None:

@@ -7,7 +7,7 @@ lists are taken together, the first one naming the runs (e.g. a slab that stays 
 
     name: dam_break_resolution
     scene: ../dam_break.yaml          # relative to the study file
-    metric: dam_break_front           # dam_break_front | hydrostatic | droplet | lobovsky2014
+    metric: dam_break_front           # dam_break_front | hydrostatic | droplet | lobovsky2014 | probe
     reference: martin_moyce           # dam_break_front only: martin_moyce | koshizuka_oka
     set: {time.end_time: 0.2}
     curves: {tait_c20: {}, tait_c40: {physics.eos.speed_of_sound: 40.0}}
@@ -17,11 +17,18 @@ lists are taken together, the first one naming the runs (e.g. a slab that stays 
     #     device in its name; each device a curve of its own on the plot)
 
 ``lobovsky2014`` reads the runs' probes (``probes.csv``: sensor1, sensor3, sensor4), not their frames.
+``probe`` measures the runs of any scene by one of their probe columns against a reference curve
+of one's own (an experiment's record, an analytic solution), both reduced over a window the same
+way, the error |ours / theirs − 1|:
+
+    metric: probe
+    probe: {column: gate_x, reference: data/my_gate_load.csv, window: [0.5, 1.5], reduce: mean}
+    # reference: time (s), value (SI) rows, '#' lines for its source; reduce: mean | peak | integral
 
 Writes ``study.csv`` (run, curve, value, particles, steps, wall_time_s, simulate_time_s, device,
 metric, error),
 ``study.md``, ``error_vs_time.png`` and, for the dam break, ``front.png`` and ``height.png``; for
-Lobovský's, ``sensor1.png``, ``sensor3.png``, ``sensor4.png``.
+Lobovský's, ``sensor1.png``, ``sensor3.png``, ``sensor4.png``; for a probe, ``<column>.png``.
 """
 
 from __future__ import annotations
@@ -52,12 +59,43 @@ from warpsph.metrics import (
     time_origin_error,
 )
 from warpsph.paths import Mode, claim_group
-from warpsph.probe_metrics import LOBOVSKY_SENSORS, lobovsky_check, lobovsky_curves, lobovsky_metrics
+from warpsph.probe_metrics import (
+    LOBOVSKY_SENSORS,
+    REDUCTIONS,
+    lobovsky_check,
+    lobovsky_curves,
+    lobovsky_metrics,
+    probe_against_reference,
+    read_reference_curve,
+)
 from warpsph.reader import load_model, read_manifest, scene_from_dict, scene_with
 from warpsph.reference import FRONTS, MARTIN_MOYCE_HEIGHT, lobovsky_pressure
 
 ERROR_OF = {"dam_break_front": "front_time_rms", "hydrostatic": "pressure_l2", "droplet": "asphericity",
-            "lobovsky2014": "plateau_rms"}  # fmt: skip
+            "lobovsky2014": "plateau_rms", "probe": "probe_error"}  # fmt: skip
+
+
+class ProbeMetric(BaseModel):
+    """A study's measure of its runs by one of their probes against a reference curve (an
+    experiment's record, an analytic solution): both reduced over a window the same way."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    column: str = Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]{0,70}$")
+    """A column of the runs' ``probes.csv`` (a probe's name, or its name and suffix: ``load_y``)."""
+    reference: str
+    """A CSV file (relative to the study file): time (s) and the value (SI) in its first two
+    columns; lines starting with ``#`` (say its source there) and a first line of names are skipped."""
+    window: tuple[float, float]
+    """The times (s) both curves are reduced over."""
+    reduce: Literal[REDUCTIONS] = "mean"
+    """``mean`` (the time mean), ``peak`` (the largest value) or ``integral`` (∫ v dt)."""
+
+    @model_validator(mode="after")
+    def _window(self) -> ProbeMetric:
+        if not (math.isfinite(self.window[0]) and math.isfinite(self.window[1]) and self.window[0] < self.window[1]):
+            raise ValueError("window: give [start, end] in seconds, start before end")
+        return self
 
 
 class Study(BaseModel):
@@ -65,7 +103,9 @@ class Study(BaseModel):
 
     name: str = Field(pattern=NAME_PATTERN)
     scene: str
-    metric: Literal["dam_break_front", "hydrostatic", "droplet", "lobovsky2014"]
+    metric: Literal["dam_break_front", "hydrostatic", "droplet", "lobovsky2014", "probe"]
+    probe: ProbeMetric | None = None
+    """With ``metric: probe``: the probe column and the reference curve its runs are measured by."""
     reference: Literal["martin_moyce", "koshizuka_oka"] = "martin_moyce"
     set: dict[str, object] = {}
     curves: dict[str, dict[str, object]] = {"default": {}}
@@ -81,6 +121,8 @@ class Study(BaseModel):
         first = next(iter(self.vary.values()))
         if not all(isinstance(v, int | float) for v in first):
             raise ValueError("vary: the first key's values must be numbers (they name the runs and the x axis)")
+        if (self.metric == "probe") != (self.probe is not None):
+            raise ValueError("probe: give it with metric: probe (the column and reference it measures by), only then")
         return self
 
 
@@ -89,6 +131,10 @@ def load_study(path: Path) -> tuple[Study, Path]:
     scene = (path.parent / study.scene).resolve()
     if not scene.is_file():
         raise ConfigError(f"{path}: scene: {study.scene} not found")
+    if study.probe is not None:  # the reference read now, so a bad file stops the study before its runs
+        reference = str((path.parent / study.probe.reference).resolve())
+        read_reference_curve(reference)
+        study = study.model_copy(update={"probe": study.probe.model_copy(update={"reference": reference})})
     return study, scene
 
 
@@ -98,6 +144,10 @@ def measure(study: Study, scene, run_dir: Path) -> dict:
     if study.metric == "lobovsky2014":
         curves = lobovsky_curves(*read_probes(run_dir), scene)
         return lobovsky_metrics(curves) | {f"_sensor{k}": curve for k, curve in curves.items()}
+    if study.metric == "probe":
+        m = study.probe
+        return probe_against_reference(*read_probes(run_dir), m.column, read_reference_curve(m.reference), m.window,
+                                       m.reduce)  # fmt: skip
     frames = read_run_frames(run_dir)
     if study.metric == "dam_break_front":
         times, fronts = dam_break_front(frames, scene)
@@ -155,12 +205,29 @@ def study_specs(path: Path, out_root: Path, mode: Mode = "new") -> tuple[Study, 
             scene = scene_with(scene_path, overrides)
             if study.metric == "lobovsky2014":
                 lobovsky_check(scene)
+            if study.probe is not None:
+                probe_column_check(scene, study.probe)
             run = f"{curve}-{key.split('.')[-1]}{value:g}" + (f"-{together['device'].replace(':', '')}"
                                                              if "device" in together else "")  # fmt: skip
             specs.append({"id": run, "params": {"curve": curve, key: value}, "scene": scene.model_dump(mode="json"),
                           "out": str(out / run), "device": None, "resume": mode == "resume",
                           "digest": scene.digest()})  # fmt: skip
     return study, specs, key
+
+
+def probe_column_check(scene, metric: ProbeMetric) -> None:
+    """The scene's probes make the column a probe metric reads, and its run reaches the window's end."""
+    columns = [c for p in scene.probes for c in p.columns]
+    if metric.column not in columns:
+        raise ConfigError(
+            f"probe.column: {metric.column!r} is not a column of the scene's probes ({', '.join(columns) or 'none'}); "
+            "name one of them, or add the probe to the scene"
+        )
+    if metric.window[1] > scene.time.end_time:
+        raise ConfigError(
+            f"probe.window: ends at {metric.window[1]:g} s, after the runs' end time {scene.time.end_time:g} s; "
+            "end it sooner or run longer (time.end_time)"
+        )
 
 
 def measure_run(study: Study, spec: dict) -> dict:
@@ -254,11 +321,26 @@ def write_outputs(study: Study, out: Path, key: str, rows: list[dict], made_by: 
         height = ("τ = t √(g/a)", "H = η / (n²a)", (0, 3.0), (0, 1.05))
         references = {"martin_moyce": MARTIN_MOYCE_HEIGHT}
         plot_runs(out / "height.png", "residual column height", key, rows, "_height", references, *height)
+    if study.metric == "probe":
+        m = study.probe
+        t_ref, v_ref = read_reference_curve(m.reference)
+        inside = np.linspace(*m.window, 25)  # the reference across the window, however sparse its file
+        reference = {Path(m.reference).stem: np.stack([inside, np.interp(inside, t_ref, v_ref)], 1)}
+        plot_runs(out / f"{m.column}.png", f"{m.column} ({m.reduce} over {m.window[0]:g}–{m.window[1]:g} s)", key,
+                  rows, "_probe", reference, "t (s)", m.column, m.window, _span(rows, reference))  # fmt: skip
     if study.metric == "lobovsky2014":
         for k in LOBOVSKY_SENSORS:
             reference = {"lobovsky2014": np.stack(lobovsky_pressure(k), 1)}
             axes = ("T = t √(g/H)", "P = p / (ρ g H)", (1.5, 7.0), (-0.2, 4.0 if k == 1 else 2.0))
             plot_runs(out / f"sensor{k}.png", f"Lobovský 2014, sensor {k}", key, rows, f"_sensor{k}", reference, *axes)
+
+
+def _span(rows: list[dict], references: dict[str, np.ndarray]) -> tuple[float, float]:
+    """The range of values the runs' probe curves and the references take, with a margin."""
+    values = [np.asarray(r["_probe"][1]) for r in rows if "_probe" in r] + [c[:, 1] for c in references.values()]
+    lo, hi = min(float(v.min()) for v in values if v.size), max(float(v.max()) for v in values if v.size)
+    pad = 0.05 * (hi - lo) or 1.0
+    return lo - pad, hi + pad
 
 
 def plot_error_vs_time(study: Study, out: Path, rows: list[dict]) -> None:
