@@ -23,6 +23,9 @@ REPRODUCED = {
     # the plateau means of the coarsest DFSPH run (1,728 particles): re-run at 305b847 on this CPU, the
     # same to every digit; a plateau is a 2.5-T mean, which round-off moves little
     "lobovsky2014": 0.05,
+    # a wall's load averaged over half a second of a settled tank (500 samples): round-off moves the
+    # mean by far less than a tenth of its 1.5 % error
+    "hydrostatic_thrust": 0.1,
 }
 TOO_COSTLY = {
     "dam_break_gate": "its cheapest point takes 77 s on this CPU",
