@@ -7,9 +7,11 @@ with exit code 3; Ctrl-C with one line saying what was interrupted and how to go
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import json
 import math
+import signal
 import sys
 from pathlib import Path
 
@@ -393,6 +395,11 @@ def run(top: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
         return EXIT_DIVERGED
     except KeyboardInterrupt as exc:
         print(f"interrupted: {one_line(str(exc)) or 'before the first frame was written'}", file=sys.stderr)
+        # what was running has stopped and said so: a later SIGINT (a second Ctrl-C) that reaches the
+        # process as it shuts down, once Python has put SIGINT back to its default, would kill it by
+        # the signal instead of this exit code (seen once in a local run of the batch Ctrl-C test: −2, not
+        # 130); ignored from the interpreter's exit on (an in-process caller keeps its handler)
+        atexit.register(signal.signal, signal.SIGINT, signal.SIG_IGN)
         return EXIT_INTERRUPTED
 
 
