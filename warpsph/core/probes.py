@@ -575,7 +575,9 @@ class Probes:
         n_loads = self.loads.target.shape[0]
         self.foldable = 0 < n_loads <= FOLDED_LOADS  # a scheme's wall loop can sum them
         self._pass_func = sampling_func(terms, half, bool(points), self.loaded and not self.foldable)
-        self._folding = False
+        # whether the scheme sums the loads in its wall loop: None until its first sums say (a build
+        # before them prepares both ways), then only the way it takes
+        self._folding: bool | None = None
         with wp.ScopedDevice(device):
             self.wall_loads = wp.zeros(len(walls.target) if self.foldable else 1, dtype=int)
         self._sample = sampling_kernel(terms, half, bool(points), self.loaded)
@@ -660,8 +662,9 @@ class Probes:
 
     def lists_built(self, sim) -> None:
         """After a list build: the walls' marks, for a scheme that sums the loads in its wall loop,
-        or the fluid rows that have wall neighbours, which the loads walk."""
-        if self.foldable:
+        or the fluid rows that have wall neighbours, which the loads walk (both before the scheme's
+        first sums, then only the one it uses: DFSPH marks no walls)."""
+        if self.foldable and self._folding is not False:
             marks = self.wall_loads
             wp.launch(mark_wall_loads, len(marks), inputs=(sim.walls.x, self.loads), outputs=(marks,))
         if not self.loaded or self._folding:
@@ -673,6 +676,7 @@ class Probes:
         """Launch the substep's sums once the state's pressure is known, as a launch of their own
         (a scheme whose passes do not run them, :meth:`view`): on a GPU on the probes' own stream,
         forked from the current one (:meth:`join` waits for it)."""
+        self._folding = False  # the walk of the listed near-wall rows sums the loads
         args = (sim.neighbors.view, sim.state.fields(), sim.wall_fields, sim.params, self.view(sim))
         if self.stream is None:
             wp.launch(self._sample, self.threads(sim), inputs=args)
